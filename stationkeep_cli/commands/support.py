@@ -73,8 +73,11 @@ def write_atomic(path: Path, content: str | bytes) -> None:
     """Write text (UTF-8) or bytes through a temporary file in the same folder and rename:
     never half-written.  The file gets the mode a plain ``open(path, "w")`` would give it
     (an existing file's own, else 0o666 under the umask); mkstemp's 0o600 would otherwise
-    stay with the renamed file."""
+    stay with the renamed file.  A symbolic link is followed, as ``open`` would: its target
+    is rewritten and the link stays a link."""
     path = Path(path)
+    if path.is_symlink():
+        path = Path(os.path.realpath(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     data = content.encode("utf-8") if isinstance(content, str) else content
