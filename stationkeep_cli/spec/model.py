@@ -1,12 +1,18 @@
-"""Spec -> HybridModel: symbols, exact constants, polynomial vector fields per mode.
+"""Spec -> HybridModel: symbols, constants, polynomial vector fields per mode, transitions.
 
-The hybrid program is the loop of the modes' guarded ODEs (the paper's alpha):
-``{ {x' = f_1 & Q_1} ++ ... ++ {x' = f_n & Q_n} }*``.  Every semantic fault of the spec is a
-SpecError at the spec line where it was written.
+Without ``transitions:`` in any mode the hybrid program is the loop of the modes' guarded ODEs
+(the paper's alpha): ``{ {x' = f_1 & Q_1} ++ ... ++ {x' = f_n & Q_n} }*`` (any mode may follow
+any mode, no variable jumps).  With transitions it is the automaton's dL encoding with a mode
+variable q: ``{ flow of mode q ; one enabled transition of q (guard, reset, q := to) or none }*``
+(README, "Transitions").  Every semantic fault of the spec is a SpecError at the spec line
+where it was written.
+
+One piece (over 600 lines): the readers of the blocks share the spec's symbols, contexts and
+line marks, and build the dataclasses defined here; split, every reader would import them back.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Mapping
 
 import sympy
@@ -17,8 +23,8 @@ from ..errors import SpecError
 from .formula import FormulaContext, parse_formula, parse_interval, parse_term, to_infix
 from .loader import Spec
 
-__all__ = ["AlgebraicConstant", "Mode", "SafetyProperty", "Variable", "HybridModel", "build_model",
-           "TOP_LEVEL_KEYS"]
+__all__ = ["AlgebraicConstant", "Mode", "SafetyProperty", "Transition", "Variable", "HybridModel",
+           "build_model", "TOP_LEVEL_KEYS"]
 
 # Top-level keys a spec may have.  Later stages own their blocks (e.g. reachability); they are
 # listed here so that a typo in a key name is reported instead of ignored.
@@ -26,11 +32,13 @@ TOP_LEVEL_KEYS = {
     "name": "the spec's name (an identifier)",
     "title": "a one-line title",
     "description": "free text",
-    "constants": "named exact constants, e.g. s: sqrt(2)",
+    "constants": "named constants: exact (s: sqrt(2)) or symbolic with an assumption "
+                 "(c: {assume: 0 <= c & c <= 1}) or a parameter (k: {parameter: 0 < k})",
     "variables": "the state variables",
     "coherence": "a formula that links the variables (conjoined to every initial condition)",
     "dynamics": "the right-hand side of each variable's ODE",
-    "modes": "the modes: control values and evolution domain",
+    "modes": "the modes: control values, evolution domain, transitions",
+    "initial_mode": "the mode the system starts in (absent: any mode)",
     "safety": "safety properties: init, invariant, post",
     "reachability": "regions, SP lemmas and their chain",
     "cartesian": "Cartesian coordinates for simulation",
@@ -39,11 +47,22 @@ TOP_LEVEL_KEYS = {
 REQUIRED_KEYS = ("name", "variables", "dynamics", "modes")
 VARIABLE_KEYS = {"range": "an interval such as \"[0, 2*pi)\"",
                  "abstracts": "the term the variable stands for, e.g. cos(phi)",
+                 "discrete": "true: no ODE changes it (derivative 0 in every mode; it has no "
+                             "entry under dynamics); transitions may reset it",
                  "description": "free text"}
 MODE_KEYS = {"control": "a mapping from control names to terms",
              "domain": "the mode's evolution domain (a formula)",
+             "transitions": "a list of transitions {to, guard, reset}",
              "description": "free text"}
-SAFETY_KEYS = {"init": "the initial condition", "invariant": "the loop invariant",
+TRANSITION_KEYS = {"to": "the target mode", "guard": "the formula under which the jump may "
+                   "happen (default true)",
+                   "reset": "a mapping from variables to their new values ('*': any value)",
+                   "description": "free text"}
+CONSTANT_KEYS = {"assume": "what is assumed of the constant (a formula)",
+                 "parameter": "a parameter: a constant with an assumption (a formula)",
+                 "description": "free text"}
+SAFETY_KEYS = {"init": "the initial condition",
+               "invariant": "the loop invariant: one formula, or one per mode ({mode: formula})",
                "post": "the postcondition", "description": "free text",
                "method": "how the invariant is shown invariant in each mode: auto (the default: "
                          "dW, dI, Darboux, barrier, differential cuts, then the complete "
@@ -54,18 +73,25 @@ SAFETY_METHODS = ("auto", "dW", "dI", "darboux", "barrier", "lzz")
 
 @dataclass(frozen=True)
 class AlgebraicConstant:
-    """A named exact constant: a rational, or a real algebraic number given by its minimal
-    polynomial and facts that single out the root (e.g. s^2 = 2 & s > 0)."""
+    """A named constant.  Exact: a rational, or a real algebraic number given by its minimal
+    polynomial and facts that single out the root (e.g. s^2 = 2 & s > 0).  Symbolic (``value``
+    None): any real satisfying ``facts``, its assumption (``c: {assume: 0 <= c & c <= 1}``); a
+    ``parameter`` is a symbolic constant whose range issue 15 analyses."""
 
     name: str
     symbol: sympy.Symbol
-    value: sympy.Expr                 # exact sympy number, e.g. sqrt(2)
-    facts: Boolean                    # over `symbol` only
+    value: sympy.Expr | None          # exact sympy number, e.g. sqrt(2); None when symbolic
+    facts: Boolean                    # over `symbol` (and earlier constants) only
     line: int | None = None
+    parameter: bool = False
 
     @property
     def is_rational(self) -> bool:
-        return bool(self.value.is_Rational)
+        return self.value is not None and bool(self.value.is_Rational)
+
+    @property
+    def symbolic(self) -> bool:
+        return self.value is None
 
 
 @dataclass(frozen=True)
@@ -75,6 +101,36 @@ class Variable:
     range: tuple | None = None        # (lo, hi, lo_closed, hi_closed) exact
     abstracts: sympy.Expr | None = None
     line: int | None = None
+    discrete: bool = False            # no ODE changes it (its derivative is 0 in every mode)
+
+
+@dataclass(frozen=True)
+class Transition:
+    """A jump from ``source`` to ``target`` when ``guard`` holds: each variable of ``reset``
+    gets its new value (None: any real, ``x: '*'``), computed from the state before the jump;
+    the others keep theirs."""
+
+    source: str
+    target: str
+    guard: Boolean
+    reset: Mapping[sympy.Symbol, sympy.Expr | None]   # polynomial, abstractions substituted
+    line: int | None = None
+
+    def assignment(self, *, fresh: Mapping | None = None) -> dict:
+        """The reset as a substitution; a nondeterministic variable is mapped to ``fresh[x]``
+        (a symbol the caller quantifies), or left out when ``fresh`` is None."""
+        out = {}
+        for x, e in self.reset.items():
+            if e is not None:
+                out[x] = e
+            elif fresh is not None:
+                out[x] = fresh[x]
+        return out
+
+    @property
+    def havocked(self) -> tuple:
+        """The variables set to any value (``x: '*'``)."""
+        return tuple(x for x, e in self.reset.items() if e is None)
 
 
 @dataclass(frozen=True)
@@ -84,16 +140,28 @@ class Mode:
     domain: Boolean
     field: Mapping[sympy.Symbol, sympy.Expr]     # control substituted; polynomial
     line: int | None = None
+    transitions: tuple = ()                      # Transition, in spec order
 
 
 @dataclass(frozen=True)
 class SafetyProperty:
+    """``init -> [program] post`` by a loop invariant: one formula (``invariant``), one per mode
+    (``mode_invariants``; then ``invariant`` is their disjunction, the states some mode's
+    invariant allows), or none given (``invariant`` None: to be generated)."""
+
     name: str
     init: Boolean
-    invariant: Boolean
+    invariant: Boolean | None
     post: Boolean
     line: int | None = None
     method: str = "auto"
+    mode_invariants: Mapping[str, Boolean] | None = None
+
+    def invariant_of(self, mode: str) -> Boolean | None:
+        """The invariant that holds in ``mode`` (None when the spec gives none)."""
+        if self.mode_invariants is not None:
+            return self.mode_invariants[mode]
+        return self.invariant
 
 
 @dataclass(frozen=True)
@@ -109,10 +177,37 @@ class HybridModel:
     dynamics: Mapping[sympy.Symbol, sympy.Expr]  # with control symbols free
     modes: Mapping[str, Mode]
     safety: Mapping[str, SafetyProperty]
+    initial_mode: str | None = None
 
     @property
     def source(self) -> str:
         return self.spec.file
+
+    @property
+    def has_transitions(self) -> bool:
+        """Some mode has a ``transitions:`` key (else: today's any-to-any switching, no jumps)."""
+        raw = self.spec.data.get("modes") or {}
+        return any(isinstance(m, dict) and "transitions" in m for m in raw.values())
+
+    @property
+    def transitions(self) -> tuple:
+        """Every transition, mode by mode in spec order."""
+        return tuple(t for m in self.modes.values() for t in m.transitions)
+
+    @property
+    def initial_modes(self) -> tuple:
+        """The modes a run may start in: ``initial_mode``, or every mode."""
+        return (self.initial_mode,) if self.initial_mode is not None else tuple(self.modes)
+
+    @property
+    def parameters(self) -> tuple:
+        """The parameter symbols (constants declared with ``parameter:``), in spec order."""
+        return tuple(c.symbol for c in self.constants.values() if c.parameter)
+
+    @property
+    def discrete(self) -> tuple:
+        """The discrete variables' symbols (no ODE changes them)."""
+        return tuple(v.symbol for v in self.variables if v.discrete)
 
     @property
     def state(self) -> tuple:
@@ -218,13 +313,36 @@ def _read_constants(spec: Spec, symbols: dict) -> dict[sympy.Symbol, AlgebraicCo
         check_identifier(spec, cname, "constants", cname, what="constant")
         if ctext is None:
             raise spec.error(f"constant '{cname}' has no value", "constants", cname)
-        value = parse_term(ctext, _ctx(spec, values, f"value of constant '{cname}'",
-                                       "constants", cname))
-        const = _algebraic_constant(spec, cname, value, "constants", cname)
+        if isinstance(ctext, dict):
+            const = _symbolic_constant(spec, cname, ctext, symbols)
+        else:       # exact: over the exact constants before it only
+            value = parse_term(ctext, _ctx(spec, values, f"value of constant '{cname}'",
+                                           "constants", cname))
+            const = _algebraic_constant(spec, cname, value, "constants", cname)
+            values[cname] = value
         constants[const.symbol] = const
-        values[cname] = value
         symbols[cname] = const.symbol
     return constants
+
+
+def _symbolic_constant(spec: Spec, cname: str, cdata: dict, symbols: dict) -> AlgebraicConstant:
+    """``c: {assume: F}`` or ``c: {parameter: F}``: a constant known only by the formula F over
+    itself and the constants declared before it."""
+    check_keys(spec, cdata, CONSTANT_KEYS, "constants", cname, what=f"constant '{cname}'")
+    kinds = [k for k in ("assume", "parameter") if k in cdata]
+    if len(kinds) != 1:
+        raise spec.error(f"constant '{cname}' needs exactly one of 'assume' and 'parameter' "
+                         f"(or an exact value such as {cname}: 1/2)", "constants", cname)
+    key = kinds[0]
+    sym = sympy.Symbol(cname, real=True)
+    text = cdata[key]
+    if text is None or isinstance(text, (dict, list)):
+        raise spec.error(f"the {key} of constant '{cname}' must be a formula such as "
+                         f"'0 < {cname}'", "constants", cname, key)
+    facts = parse_formula(text, _ctx(spec, {**symbols, cname: sym},
+                                     f"{key} of constant '{cname}'", "constants", cname, key))
+    return AlgebraicConstant(cname, sym, None, facts, spec.line("constants", cname),
+                             parameter=key == "parameter")
 
 
 def _declare_variables(spec: Spec, symbols: dict) -> tuple[dict[str, sympy.Symbol], frozenset]:
@@ -251,6 +369,13 @@ def _read_variable(spec: Spec, vname: str, vdata, symbols, var_syms, angles) -> 
     if "range" in vdata:
         rng = parse_interval(vdata["range"], _ctx(spec, symbols, f"range of '{vname}'",
                                                   "variables", vname, "range"))
+    discrete = vdata.get("discrete", False)
+    if not isinstance(discrete, bool):
+        raise spec.error(f"discrete of '{vname}' must be true or false", "variables", vname,
+                         "discrete")
+    if discrete and ("range" in vdata or "abstracts" in vdata):
+        raise spec.error(f"discrete variable '{vname}' cannot have a range or abstract a term",
+                         "variables", vname, "discrete")
     abstracts = None
     if "abstracts" in vdata:
         abstracts = parse_term(vdata["abstracts"], _ctx(
@@ -259,7 +384,8 @@ def _read_variable(spec: Spec, vname: str, vdata, symbols, var_syms, angles) -> 
         if var_syms[vname] in abstracts.free_symbols:
             raise spec.error(f"'{vname}' cannot abstract a term that contains itself",
                              "variables", vname, "abstracts")
-    return Variable(vname, var_syms[vname], rng, abstracts, spec.line("variables", vname))
+    return Variable(vname, var_syms[vname], rng, abstracts, spec.line("variables", vname),
+                    discrete)
 
 
 def _read_control_names(spec: Spec, symbols) -> dict[str, sympy.Symbol]:
@@ -299,12 +425,18 @@ def _read_dynamics(spec: Spec, symbols, controls, var_syms, variables,
         if vname not in var_syms:
             raise spec.error(f"dynamics for '{vname}', which is not a declared variable",
                              "dynamics", vname)
+        if any(v.discrete for v in variables if v.name == vname):
+            raise spec.error(f"'{vname}' is discrete (no ODE changes it) but has dynamics",
+                             "dynamics", vname)
         dynamics[var_syms[vname]] = parse_term(rhs, _ctx(
             spec, dyn_symbols, f"right-hand side of {vname}'", "dynamics", vname, angles=angles))
     for v in variables:
-        if v.symbol not in dynamics:
+        if v.discrete:
+            dynamics[v.symbol] = sympy.Integer(0)
+        elif v.symbol not in dynamics:
             raise spec.error(f"variable '{v.name}' has no dynamics (add '{v.name}: <rhs>' under "
-                             f"dynamics; 0 if it is constant)", "dynamics")
+                             f"dynamics, 0 if it is constant, or declare it "
+                             f"'{v.name}: {{discrete: true}}')", "dynamics")
     return dynamics
 
 
@@ -332,6 +464,11 @@ def _polynomial(spec: Spec, expr, abst, gens, constants, *path, what):
                          f"'g: {{abstracts: cos(phi)}}')", *path)
     try:
         return sympy.expand(_clear_constant_denominators(e, constants))
+    except _SymbolicDenominator as exc:
+        raise spec.error(f"{what} {to_infix(expr)} divides by {to_infix(exc.args[0])}, "
+                         f"which involves a symbolic constant (skverify needs the field "
+                         f"polynomial in the constants: write it without that "
+                         f"division)", *path) from None
     except _SeveralConstants as exc:
         raise spec.error(f"{what} {to_infix(expr)} divides by {to_infix(exc.args[0])}, "
                          f"which involves several constants (skverify needs the field "
@@ -366,7 +503,103 @@ def _read_mode(spec: Spec, mname: str, mdata, controls, used_controls, dynamics,
     return Mode(mname, control, domain, mfield, spec.line("modes", mname))
 
 
-def _read_safety(spec: Spec, ctx_all) -> dict[str, SafetyProperty]:
+def _read_transitions(spec: Spec, mname: str, mdata, modes, variables, ctx_all,
+                      polynomial) -> tuple:
+    """One mode's ``transitions:`` list: target, guard and reset of each."""
+    raw = (mdata or {}).get("transitions")
+    if raw is None:
+        return ()
+    where = ("modes", mname, "transitions")
+    if not isinstance(raw, list):
+        raise spec.error(f"transitions of mode '{mname}' must be a list such as "
+                         f"[{{to: {mname}, guard: ..., reset: {{...}}}}]", *where)
+    out = []
+    for i, tdata in enumerate(raw):
+        check_keys(spec, tdata, TRANSITION_KEYS, *where, i, what=f"transition {i + 1} of "
+                   f"mode '{mname}'")
+        target = tdata.get("to")
+        if target is None:
+            raise spec.error(f"transition {i + 1} of mode '{mname}' has no 'to' (the target "
+                             f"mode)", *where, i)
+        if not isinstance(target, str) or target not in modes:
+            raise spec.error(f"transition {i + 1} of mode '{mname}' goes to '{target}', which "
+                             f"is not a mode (modes: {', '.join(modes)})", *where, i, "to")
+        guard = sympy.true
+        if tdata.get("guard") is not None:
+            if not isinstance(tdata["guard"], (str, bool)):
+                raise spec.error(f"the guard of transition {i + 1} of mode '{mname}' must be "
+                                 f"a formula", *where, i, "guard")
+            guard = parse_formula(tdata["guard"], ctx_all(
+                f"guard of transition {i + 1} of mode '{mname}'", *where, i, "guard"))
+        reset = _read_reset(spec, tdata.get("reset"), variables, ctx_all, polynomial,
+                            *where, i, "reset", what=f"transition {i + 1} of mode '{mname}'")
+        out.append(Transition(mname, target, guard, reset, spec.line(*where, i)))
+    return tuple(out)
+
+
+def _read_reset(spec: Spec, raw, variables, ctx_all, polynomial, *path, what) -> dict:
+    """A transition's ``reset:``: variable -> polynomial term, or None for ``'*'``."""
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise spec.error(f"the reset of {what} must be a mapping such as {{x: 0}}", *path)
+    by_name = {v.name: v for v in variables}
+    linked = set().union(*[v.abstracts.free_symbols for v in variables if v.abstracts is not None])
+    reset = {}
+    for xname, text in raw.items():
+        v = by_name.get(xname)
+        if v is None:
+            kind = ("a constant" if xname in ctx_all("", *path).symbols else
+                    "not a state variable")
+            raise spec.error(f"the reset of {what} sets '{xname}', which is {kind} (only "
+                             f"state variables can be reset)", *path, xname)
+        if v.range is not None or v.abstracts is not None or v.symbol in linked:
+            raise spec.error(f"the reset of {what} sets '{xname}', which an abstraction or an "
+                             f"angle range links to other variables (not supported)",
+                             *path, xname)
+        if text is None or isinstance(text, (dict, list, bool)):
+            raise spec.error(f"the reset of {what} must give '{xname}' a term or '*' (any "
+                             f"value)", *path, xname)
+        if str(text).strip() == "*":
+            reset[v.symbol] = None
+            continue
+        term = parse_term(text, ctx_all(f"reset of {xname} in {what}", *path, xname))
+        reset[v.symbol] = polynomial(term, *path, xname, what=f"the reset of {xname} in {what}")
+    return reset
+
+
+def _read_initial_mode(spec: Spec, modes) -> str | None:
+    name = spec.data.get("initial_mode")
+    if name is None:
+        return None
+    if not isinstance(name, str) or name not in modes:
+        raise spec.error(f"initial_mode '{name}' is not a mode (modes: {', '.join(modes)})",
+                         "initial_mode")
+    return name
+
+
+def _read_invariant(spec: Spec, pname: str, raw, modes, ctx_all) -> tuple:
+    """A safety property's ``invariant:``: (the formula, the per-mode formulas or None); the
+    formula is None when there is no invariant, the modes' disjunction when per mode."""
+    path = ("safety", pname, "invariant")
+    if raw is None:
+        return None, None
+    if not isinstance(raw, dict):
+        return parse_formula(raw, ctx_all(f"invariant of '{pname}'", *path)), None
+    for m in raw:
+        if m not in modes:
+            raise spec.error(f"the invariant of '{pname}' names '{m}', which is not a mode "
+                             f"(modes: {', '.join(modes)})", *path, m)
+    missing = [m for m in modes if m not in raw]
+    if missing:
+        raise spec.error(f"the invariant of '{pname}' gives no formula for mode '{missing[0]}' "
+                         f"(per-mode invariants need one for every mode)", *path)
+    per_mode = {m: parse_formula(raw[m], ctx_all(f"invariant of '{pname}' in mode '{m}'",
+                                                 *path, m)) for m in modes}
+    return sympy.Or(*per_mode.values()), per_mode
+
+
+def _read_safety(spec: Spec, ctx_all, modes=()) -> dict[str, SafetyProperty]:
     """The ``safety:`` block: each property's init, invariant, post and method."""
     safety: dict[str, SafetyProperty] = {}
     raw_safety = spec.data.get("safety") or {}
@@ -376,18 +609,20 @@ def _read_safety(spec: Spec, ctx_all) -> dict[str, SafetyProperty]:
         check_identifier(spec, pname, "safety", pname, what="safety property")
         check_keys(spec, pdata, SAFETY_KEYS, "safety", pname, what=f"safety property '{pname}'")
         parts = {}
-        for key in ("init", "invariant", "post"):
+        for key in ("init", "post"):
             if key not in pdata:
                 raise spec.error(f"safety property '{pname}' has no '{key}' ({SAFETY_KEYS[key]})",
                                  "safety", pname)
             parts[key] = parse_formula(pdata[key], ctx_all(f"{key} of '{pname}'",
                                                            "safety", pname, key))
+        parts["invariant"], per_mode = _read_invariant(spec, pname, pdata.get("invariant"),
+                                                       modes, ctx_all)
         method = pdata.get("method", "auto")
         if method not in SAFETY_METHODS:
             raise spec.error(f"method of '{pname}' must be one of {', '.join(SAFETY_METHODS)}, "
                              f"not {method!r}", "safety", pname, "method")
         safety[pname] = SafetyProperty(pname, parts["init"], parts["invariant"], parts["post"],
-                                       spec.line("safety", pname), method)
+                                       spec.line("safety", pname), method, per_mode)
     return safety
 
 
@@ -421,11 +656,15 @@ def build_model(spec: Spec) -> HybridModel:
     modes = {mname: _read_mode(spec, mname, mdata, controls, used_controls, dynamics, ctx_all,
                                polynomial)
              for mname, mdata in spec.data["modes"].items()}
-    safety = _read_safety(spec, ctx_all)
+    for mname, mdata in spec.data["modes"].items():
+        jumps = _read_transitions(spec, mname, mdata, modes, variables, ctx_all, polynomial)
+        modes[mname] = replace(modes[mname], transitions=jumps)
+    initial_mode = _read_initial_mode(spec, modes)
+    safety = _read_safety(spec, ctx_all, tuple(modes))
     return HybridModel(name=name, title=title, spec=spec, symbols=dict(symbols),
                        constants=constants, variables=tuple(variables),
                        controls=tuple(controls.values()), coherence=coherence,
-                       dynamics=dynamics, modes=modes, safety=safety)
+                       dynamics=dynamics, modes=modes, safety=safety, initial_mode=initial_mode)
 
 
 def substitute_abstractions(expr: sympy.Expr, abst: Mapping[sympy.Expr, sympy.Symbol]) -> sympy.Expr:
@@ -441,6 +680,10 @@ class _SeveralConstants(Exception):
     pass
 
 
+class _SymbolicDenominator(Exception):
+    pass
+
+
 def _clear_constant_denominators(expr: sympy.Expr, constants: Mapping) -> sympy.Expr:
     """``expr`` with a division by a constant (1/s, x/(1 + s)) replaced by a multiplication by
     its exact inverse in Q(s): 1/D(s) = D(s)^-1 mod m(s), m the minimal polynomial of s's value
@@ -452,6 +695,8 @@ def _clear_constant_denominators(expr: sympy.Expr, constants: Mapping) -> sympy.
     consts = den.free_symbols
     if not consts or consts - set(constants):
         return expr
+    if any(constants[c].symbolic for c in consts):
+        raise _SymbolicDenominator(den)
     if len(consts) > 1:
         raise _SeveralConstants(den)
     (sym,) = consts
