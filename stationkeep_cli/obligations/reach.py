@@ -824,7 +824,8 @@ def _conjuncts(f):
 def _polys(*formulas):
     out = []
     for f in formulas:
-        for a in atoms_nnf(f).atoms(sympy.core.relational.Relational):
+        for a in sorted(atoms_nnf(f).atoms(sympy.core.relational.Relational),
+                        key=sympy.default_sort_key):     # not set order: the hash seed
             if a.lhs not in out and -a.lhs not in out and a.lhs.free_symbols:
                 out.append(a.lhs)
     return out

@@ -623,3 +623,19 @@ def test_abstracted_terms_in_reachability_formulas_are_their_variables():
     assert e in ob.formula.free_symbols
     assert Z3.check(ob, 30).verdict is Verdict.PROVED
     assert Z3.check(ref["reachability/reach3/init"], 30).verdict is Verdict.PROVED
+
+
+@pytest.mark.slow
+def test_lzz_notes_do_not_depend_on_the_hash_seed():
+    """The notes name polynomials in a fixed order (they were listed in set order)."""
+    import os
+    import subprocess
+    import sys
+    code = ("from stationkeep_cli.commands.support import load_model\n"
+            "from stationkeep_cli.obligations import reachability_obligations\n"
+            "for o in reachability_obligations(load_model(None)):\n"
+            "    print(o.id, o.notes)\n")
+    outs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                           env={**os.environ, "PYTHONHASHSEED": seed}).stdout
+            for seed in ("1", "7")]
+    assert "ideal-chain" in outs[0] and outs[0] == outs[1]
