@@ -236,8 +236,11 @@ def _eval3(f, atom_value):
     if isinstance(f, sympy.Not):
         v = _eval3(f.args[0], atom_value)
         return None if v is None else not v
-    if isinstance(f, sympy.Implies):
-        return _eval3(sympy.Or(sympy.Not(f.args[0]), f.args[1], evaluate=False), atom_value)
+    if isinstance(f, sympy.Implies):     # not rebuilt as Or(Not(a), b): Not(x = y) is a new atom
+        a, b = (_eval3(g, atom_value) for g in f.args)
+        if a is False or b is True:
+            return True
+        return False if (a is True and b is False) else None
     if isinstance(f, (sympy.And, sympy.Or)):
         vals = [_eval3(a, atom_value) for a in f.args]
         stop = isinstance(f, sympy.Or)     # True decides an Or, False an And

@@ -138,3 +138,12 @@ def test_a_deadline_that_has_passed_gives_up():
     # cooperative: a passed deadline stops before any simulation (no witness, no verdict)
     assert violating_run({x: x ** 2}, (x,), sympy.Eq(x, 1), sympy.true, x <= 2,
                          deadline=time.monotonic() - 1) is None
+
+
+def test_interval_search_reads_an_implication_in_the_domain_in_place():
+    """A domain `c = 0 -> x > 0` was rebuilt as `c != 0 | x > 0`, whose new atom `c != 0` had no
+    interval (KeyError, found by the fuzzer)."""
+    x, c = sympy.symbols("x c")
+    r = violating_run({x: x, c: sympy.Integer(0)}, (x, c), sympy.And(sympy.Eq(x, 1), sympy.Eq(c, 1)),
+                      sympy.Implies(sympy.Eq(c, 0), x > 0), x <= 2, simulate=False)
+    assert r is not None and r.time > sympy.log(2)
