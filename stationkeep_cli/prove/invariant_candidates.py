@@ -1,0 +1,338 @@
+"""The candidates of invariant generation (invgen.py), cheap first: atoms of init, post and the
+domains with both signs; level sets of first integrals through init; Darboux polynomials;
+Lyapunov quadratics of linearisations, solved exactly over QQ; numeric certificates rounded to
+rationals.  Nothing here is trusted: each candidate is a formula that invgen.py proves (init
+implies it, it is invariant) or discards.  The levels ``max over init`` are exact where init fixes
+the polynomial's value, else suggested by in-process queries (backends/queries).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Mapping
+
+import sympy
+from sympy.logic.boolalg import Boolean
+
+from ..maths.lie import atoms_nnf
+from ..spec.formula import to_infix
+
+__all__ = ["Problem", "Guess", "atom_guesses", "level_guesses", "init_bound_levels",
+           "darboux_results", "integral_polynomials", "darboux_guesses", "lyapunov_quadratic",
+           "lyapunov_guesses", "rounded_polynomial", "normal_form", "known_atoms"]
+
+
+@dataclass(frozen=True)
+class Problem:
+    """``init -> [{ODE_1 ++ ... ++ ODE_n}*] post``.  Each ODE (invariance.ODE) carries its domain
+    (with what holds throughout, e.g. coherence), the constant facts as context, its ring and
+    invariant ideal.  ``post_domain``: what holds with the invariant where post is checked (one
+    ODE: its domain; a loop: true).  ``state``: the symbols some ODE changes; ``constants``:
+    exact values of named constants (Darboux search); ``parameters``: the other constant symbols;
+    ``equalities``/``positive``: coherence equations and positive symbols (polynomial forms of
+    rational integrals)."""
+
+    odes: tuple
+    init: Boolean
+    post: Boolean
+    context: Boolean = sympy.true
+    post_domain: Boolean = sympy.true
+    state: tuple = ()
+    constants: Mapping = field(default_factory=dict)
+    parameters: tuple = ()
+    equalities: tuple = ()
+    positive: tuple = ()
+
+
+@dataclass(frozen=True)
+class Guess:
+    """A candidate conjunct and how it was found."""
+
+    formula: Boolean
+    found_by: str
+    stage: str
+
+
+def _atoms(f) -> list:
+    """The comparisons of a formula in normal form ``p ~ 0``."""
+    if f is sympy.true or f is sympy.false:
+        return []
+    try:
+        g = atoms_nnf(f)
+    except ValueError:
+        return []
+    return sorted(g.atoms(sympy.core.relational.Relational), key=sympy.default_sort_key)
+
+
+def normal_form(f):
+    """A formula's normal form (``p ~ 0``, p expanded), to compare candidates."""
+    try:
+        return atoms_nnf(f)
+    except ValueError:
+        return f
+
+
+def known_atoms(domain) -> set:
+    """The atoms a domain gives at once: its conjuncts, the signs of its equations, the weak
+    forms of its strict comparisons (all in normal form)."""
+    out = set()
+    for a in sympy.And.make_args(normal_form(domain)):
+        if not isinstance(a, sympy.core.relational.Relational):
+            continue
+        out.add(a)
+        p = a.lhs
+        if a.rel_op == "==":
+            out |= {sympy.Le(p, 0, evaluate=False), sympy.Ge(p, 0, evaluate=False)}
+        elif a.rel_op == ">":
+            out.add(sympy.Ge(p, 0, evaluate=False))
+        elif a.rel_op == "<":
+            out.add(sympy.Le(p, 0, evaluate=False))
+    return out
+
+
+def _both_signs(p) -> list:
+    p = sympy.expand(p)
+    if not p.free_symbols:
+        return []
+    return [sympy.Le(p, 0, evaluate=False), sympy.Ge(p, 0, evaluate=False)]
+
+
+def atom_guesses(problem: Problem) -> list:
+    """Stage 1: the atoms of init, post and the domains, and both signs of their polynomials."""
+    out = []
+    sources = [("postcondition", problem.post), ("precondition", problem.init)]
+    sources += [(f"domain of {o.mode or 'the ODE'}", o.domain) for o in problem.odes]
+    for what, f in sources:
+        for a in _atoms(f):
+            if a.rel_op != "!=":
+                out.append(Guess(a, f"an atom of the {what}", "atoms"))
+            for s in _both_signs(a.lhs):
+                out.append(Guess(s, f"a sign of an atom's polynomial of the {what}", "atoms"))
+    return out
+
+
+def _equalities(init) -> dict:
+    """The equations ``x = t`` of init's top-level conjuncts (x a symbol, t free of x)."""
+    subs: dict = {}
+    for a in sympy.And.make_args(init):
+        if isinstance(a, sympy.Eq):
+            for x, t in ((a.lhs, a.rhs), (a.rhs, a.lhs)):
+                if isinstance(x, sympy.Symbol) and x not in subs and x not in t.free_symbols:
+                    subs[x] = t
+                    break
+    for _ in range(len(subs)):
+        subs = {x: sympy.expand(t.subs(subs)) for x, t in subs.items()}
+    return subs
+
+
+def init_bound_levels(W, init) -> list:
+    """Exact levels c with init -> W <= c suggested by init's own comparisons: W = a*e + k with
+    a > 0 a number and e <= 0 (or e < 0) a conjunct of init gives k."""
+    out = []
+    for atom in sympy.And.make_args(init):
+        if isinstance(atom, (sympy.StrictLessThan, sympy.LessThan)):
+            e = sympy.expand(atom.lhs - atom.rhs)
+        elif isinstance(atom, (sympy.StrictGreaterThan, sympy.GreaterThan)):
+            e = sympy.expand(atom.rhs - atom.lhs)
+        else:
+            continue
+        lead = next((t for t in sympy.Add.make_args(e) if not t.is_number), None)
+        if lead is None:
+            continue
+        coeff, mono = lead.as_coeff_Mul()
+        a = sympy.expand(W).coeff(mono) / coeff if coeff != 0 else 0
+        if a.is_number and a > 0:
+            k = sympy.expand(W - a * e)
+            if k.is_number and k.is_real:
+                out.append(k)
+    return out
+
+
+def _rational_above(v, den: int = 1000) -> sympy.Rational | None:
+    """A rational >= v with denominator ``den`` (v an exact real number)."""
+    try:
+        return sympy.Rational(sympy.ceiling(sympy.nsimplify(v) * den), den) \
+            if not v.is_Rational else v
+    except (TypeError, ValueError):
+        return None
+
+
+def _climb(W, start, context, timeout_s: float) -> list:
+    """Upper levels of W over ``start`` suggested by queries (never trusted): the value at a
+    model, climbing while a model with a larger value exists, then an upper bound by
+    doubling and bisection.  [] when no model is found."""
+    from ..backends.queries import satisfiable
+    hyp = sympy.And(context, start)
+    m = satisfiable(hyp, timeout_s, terms=(W,))
+    if m.status != "sat":
+        return []
+    low = m.terms[0]
+    for _ in range(4):
+        m = satisfiable(sympy.And(hyp, W > low), timeout_s, terms=(W,))
+        if m.status == "unsat":
+            return [low]                              # the maximum, attained
+        if m.status != "sat":
+            return [_rational_above(low)] if low.is_real else []
+        low = m.terms[0]
+    low = _rational_above(low) or sympy.Integer(0)
+    gap = max(sympy.Integer(1), abs(low))
+    for _ in range(6):
+        m = satisfiable(sympy.And(hyp, W > low + gap), timeout_s, terms=(W,))
+        if m.status != "unsat":
+            gap *= 4
+            continue
+        high = low + gap
+        for _ in range(6):                            # bisection
+            mid = _rational_above((low + high) / 2, 64)
+            r = satisfiable(sympy.And(hyp, W > mid), timeout_s)
+            if r.status == "unsat":
+                high = mid
+            else:
+                low = mid
+        return [high]
+    return []
+
+
+def level_guesses(problem: Problem, W, found_by: str, stage: str, *,
+                  timeout_s: float = 2.0) -> list:
+    """The level sets of W through init: ``W = c`` and ``W <= c``, ``W >= c`` where init fixes
+    W's value c (evaluation, c may mention parameters); else ``W <= max`` and ``W >= min``
+    over init with the levels suggested by init's comparisons and by queries."""
+    W = sympy.expand(W)
+    subs = _equalities(problem.init)
+    value = sympy.expand(W.subs(subs))
+    if not (value.free_symbols & set(problem.state)):
+        how = f"{found_by}, level through init (init fixes its value {to_infix(value)})"
+        return [Guess(rel(W, value, evaluate=False), how, stage)
+                for rel in (sympy.Le, sympy.Ge, sympy.Eq)]
+    if value.free_symbols - set(problem.state):
+        return []                         # a parametric init that does not fix W
+    out = []
+    for sign, rel in ((1, sympy.Le), (-1, sympy.Ge)):
+        levels = init_bound_levels(sign * W, problem.init)
+        levels += _climb(sign * W, problem.init, problem.context, timeout_s)
+        for c in dict.fromkeys(levels):
+            if c is None or not c.is_real:
+                continue
+            how = (f"{found_by}, level set through init ({'max' if sign > 0 else 'min'} over "
+                   f"init <= {to_infix(sign * c)})")
+            out.append(Guess(rel(W, sign * c, evaluate=False), how, stage))
+    return out
+
+
+def darboux_results(problem: Problem, degree: int, time_limit: float) -> list:
+    """(ODE, DarbouxResult) for each mode whose field is polynomial (parameters as variables
+    with derivative 0)."""
+    from ..maths.darboux import NotClosedError, darboux_polynomials
+    out = []
+    variables = tuple(problem.state) + tuple(problem.parameters)
+    for o in problem.odes:
+        fld = {x: o.field.get(x, sympy.Integer(0)) for x in variables}
+        try:
+            r = darboux_polynomials(fld, variables, degree, constants=problem.constants,
+                                    time_limit=time_limit)
+        except (NotClosedError, ValueError, sympy.PolynomialError):
+            continue
+        out.append((o, r))
+    return out
+
+
+def integral_polynomials(problem: Problem, results: list) -> list:
+    """(W, text) for each first integral: Darboux polynomials with cofactor 0 and polynomial
+    forms of rational first integrals (not constant on the coherent states)."""
+    from ..maths.darboux import polynomial_form, rational_first_integrals
+    out = []
+    for o, r in results:
+        where = f"mode {o.mode}" if o.mode else "the ODE"
+        for p in r.polynomials:
+            form = polynomial_form(p.polynomial, problem.equalities, positive=problem.positive)
+            if p.cofactor == 0 and form is not None and not form.constant:
+                out.append((p.polynomial, f"first integral {to_infix(p.polynomial)} of {where}"))
+        for integral in rational_first_integrals(r):
+            form = polynomial_form(integral, problem.equalities, positive=problem.positive)
+            if form is None or form.constant or form.relation != "equal":
+                continue
+            out.append((form.expression, f"first integral {to_infix(integral.expression)} of "
+                        f"{where} (polynomial form {to_infix(form.expression)})"))
+    seen, unique = set(), []
+    for W, text in out:
+        key = sympy.expand(W)
+        if key.free_symbols and key not in seen and -key not in seen:
+            seen.add(key)
+            unique.append((key, text))
+    return unique
+
+
+def darboux_guesses(results: list) -> list:
+    """Stage 3: p ~ 0 for every Darboux polynomial p with a non-zero cofactor."""
+    out = []
+    for o, r in results:
+        where = f"mode {o.mode}" if o.mode else "the ODE"
+        for p in r.polynomials:
+            if p.cofactor == 0:
+                continue
+            how = (f"Darboux polynomial {to_infix(p.polynomial)} of {where} (cofactor "
+                   f"{to_infix(p.cofactor)})")
+            q = sympy.expand(p.polynomial)
+            for rel in (sympy.Ge, sympy.Le, sympy.Eq, sympy.Gt, sympy.Lt):
+                out.append(Guess(rel(q, 0, evaluate=False), how, "darboux"))
+    return out
+
+
+def lyapunov_quadratic(fld: Mapping, variables: tuple):
+    """V = x^T P x with A^T P + P A = -I, A the Jacobian of ``fld`` at the origin, solved
+    exactly over QQ (None when the origin is no equilibrium, A is not rational or the
+    equation has no symmetric solution)."""
+    n = len(variables)
+    if n == 0 or n > 6:
+        return None
+    origin = {x: 0 for x in variables}
+    if any(sympy.expand(sympy.sympify(fld.get(x, 0)).subs(origin)) != 0 for x in variables):
+        return None
+    A = sympy.Matrix(n, n, lambda i, j: sympy.diff(fld.get(variables[i], 0),
+                                                   variables[j]).subs(origin))
+    if any(not a.is_Rational for a in A):
+        return None
+    ps = sympy.symbols(f"_p0:{n * (n + 1) // 2}")
+    it = iter(ps)
+    P = sympy.zeros(n, n)
+    for i in range(n):
+        for j in range(i, n):
+            P[i, j] = P[j, i] = next(it)
+    eqs = list(A.T * P + P * A + sympy.eye(n))
+    sol = sympy.solve(eqs, ps, dict=True)
+    if len(sol) != 1 or len(sol[0]) != len(ps):
+        return None
+    P = P.subs(sol[0])
+    x = sympy.Matrix(variables)
+    V = sympy.expand((x.T * P * x)[0, 0])
+    return V if V.free_symbols else None
+
+
+def lyapunov_guesses(problem: Problem) -> list:
+    """Stage 4: level sets of each mode's Lyapunov quadratic through init."""
+    out = []
+    for o in problem.odes:
+        if problem.parameters and any(sympy.sympify(v).free_symbols & set(problem.parameters)
+                                      for v in o.field.values()):
+            continue
+        V = lyapunov_quadratic(o.field, tuple(problem.state))
+        if V is None:
+            continue
+        where = f"mode {o.mode}" if o.mode else "the ODE"
+        out += level_guesses(problem, V, f"Lyapunov quadratic {to_infix(V)} of {where}'s "
+                             "linearisation (A^T P + P A = -I over QQ)", "lyapunov")
+    return out
+
+
+def rounded_polynomial(coefficients: Mapping, gens: tuple, den: int = 1000):
+    """A numeric certificate's polynomial (monomial exponent tuple -> float coefficient) with
+    each coefficient rounded to a rational of denominator <= ``den``: a candidate only, to be
+    proved exactly like any other (a wrong one is discarded by the proof search)."""
+    terms = []
+    for mono, c in coefficients.items():
+        q = Fraction(c).limit_denominator(den)
+        if q:
+            terms.append(sympy.Rational(q.numerator, q.denominator)
+                         * sympy.Mul(*[g ** k for g, k in zip(gens, mono)]))
+    return sympy.expand(sympy.Add(*terms))

@@ -1,0 +1,297 @@
+"""Invariants found, not given: candidates generated cheap first, each proved by the invariance
+proof search (invariance.py), combined by differential saturation (issue 14).
+
+The problem is ``init -> [{x' = f_1 & Q_1 ++ ... ++ x' = f_n & Q_n}*] post`` (one ODE: n = 1 and
+``post_domain`` its domain), constant facts in ``context``.  The candidates, in stages, cheap
+first:
+
+1. ``atoms``: the atoms of init, post and the domains, and their polynomials with both signs
+   (``p ~ 0`` gives ``p <= 0`` and ``p >= 0``);
+2. ``integrals``: first integrals of each mode (Darboux polynomials with cofactor 0, and the
+   polynomial forms of the rational first integrals of maths/darboux.py, degree <= ``degree``)
+   and their level sets through init: ``W <= max over init of W`` and ``W >= min``, ``W = c``
+   when init fixes W's value;
+3. ``darboux``: Darboux polynomials p of each mode: ``p >= 0``, ``p <= 0``, ``p = 0``, ``p > 0``,
+   ``p < 0`` (init decides which);
+4. ``lyapunov``: for a mode whose linearisation at the origin (an equilibrium) is A, the quadratic
+   V = x^T P x with A^T P + P A = -I solved exactly over QQ, and its level set through init.
+   (Sum-of-squares barriers are not generated: no conic solver is installed.  A numeric
+   certificate is only ever used through ``rounded_polynomial``: rounded to rationals and then a
+   candidate like any other, proved exactly or discarded.)
+
+The level of a level set: exact where init fixes W's variables (evaluation, also parametric);
+else an upper bound found by in-process queries (backends/queries: models of init & W > c,
+climbing, then bisection) -- a suggestion only.  Every candidate must pass two obligations
+decided by the deciders: ``context & init -> candidate``, and (by the proof search) its
+invariance in every mode with the conjuncts accepted so far cut into the domain.  Accepted
+conjuncts are kept in cut order; a pass that accepts one retries the others (saturation).  The
+search stops as soon as ``context & post_domain & invariant -> post`` is proved.  Nothing is
+accepted that is not proved: the generator never weakens soundness.
+
+Soundness of the combination: conjunct k is proved invariant in mode m under the domain
+``Q_m & J_1 & ... & J_(k-1)`` (the conjuncts accepted before it), so their conjunction is
+invariant in every mode (differential cuts, one order for every mode); with init -> J_k for every
+k it is a loop invariant.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Generator, Mapping
+
+import sympy
+from sympy.logic.boolalg import Boolean
+
+from ..backends.base import Verdict
+from ..obligation import Obligation, Provenance, implication
+from ..spec.formula import to_infix
+from .invariance import MAX_DEGREE, ODE, degree_bound, invariance_plan
+from .invariant_candidates import (Guess, Problem, atom_guesses, darboux_guesses,
+                                   darboux_results, integral_polynomials, known_atoms,
+                                   level_guesses, lyapunov_guesses, normal_form)
+from .plans import parallel
+
+__all__ = ["Problem", "Guess", "Conjunct", "Generated", "generation_plan", "STAGES",
+           "CHEAP_METHODS", "spec_problem"]
+
+STAGES = ("atoms", "integrals", "darboux", "lyapunov")
+# the rules tried on every candidate of a stage; LZZ (complete, dearer) once every stage is done
+CHEAP_METHODS = ("dW", "dI", "darboux", "barrier")
+
+
+@dataclass(frozen=True)
+class Conjunct:
+    """An accepted conjunct: init implies it, and it is invariant in every mode (``proofs``:
+    mode -> rule) under the conjuncts before it."""
+
+    formula: Boolean
+    found_by: str
+    stage: str
+    proofs: Mapping
+
+
+@dataclass
+class Generated:
+    """The outcome.  ``closed``: the conjunction is a proved loop invariant that implies post;
+    else ``conjuncts`` are proved invariants that do not (yet) imply it."""
+
+    conjuncts: tuple
+    closed: bool
+    reason: str = ""
+    tried: int = 0                     # candidates generated
+    passed_init: int = 0               # candidates that init implies
+    stages: tuple = ()                 # the stages run
+    seconds: float = 0.0
+    attempts: list = field(default_factory=list)   # (Obligation, Result) of the proof
+    notes: list = field(default_factory=list)
+
+    @property
+    def invariant(self) -> Boolean | None:
+        return sympy.And(*[c.formula for c in self.conjuncts]) if self.conjuncts else None
+
+    @property
+    def parts(self) -> tuple:
+        return tuple(c.formula for c in self.conjuncts)
+
+
+# ------------------------------------------------------------------------------ the search
+
+class _Generation:
+    """The state of one generation (see ``generation_plan``)."""
+
+    def __init__(self, problem: Problem, degree: int, prefix: str, provenance: Provenance,
+                 deadline: float | None, stages: tuple, darboux_seconds: float):
+        self.problem = problem
+        self.degree = degree
+        self.prefix = prefix
+        self.provenance = provenance
+        self.deadline = deadline
+        self.stages = stages
+        self.darboux_seconds = darboux_seconds
+        self.accepted: list = []
+        self.pending: list = []
+        self.seen: set = set()
+        self.out = Generated((), False)
+        self._darboux = None
+        self.count = 0
+
+    def late(self) -> bool:
+        return self.deadline is not None and time.monotonic() > self.deadline
+
+    def ob(self, tag: str, formula, description: str, kind: str) -> Obligation:
+        p = self.provenance
+        return Obligation(id=f"{self.prefix}/{tag}", formula=formula, description=description,
+                          provenance=Provenance(p.theorem, lemma=p.lemma, premise=tag,
+                                                line=p.line),
+                          kind=kind, context=self.problem.context)
+
+    def guesses(self, stage: str) -> list:
+        P = self.problem
+        if stage == "atoms":
+            return atom_guesses(P)
+        if stage in ("integrals", "darboux") and self._darboux is None:
+            self._darboux = darboux_results(P, self.degree, self.darboux_seconds)
+        if stage == "integrals":
+            out = []
+            for W, text in integral_polynomials(P, self._darboux):
+                out += level_guesses(P, W, text, "integrals")
+            return out
+        if stage == "darboux":
+            return darboux_guesses(self._darboux)
+        if stage == "lyapunov":
+            return lyapunov_guesses(P)
+        raise ValueError(stage)  # pragma: no cover
+
+    def fresh(self, guesses: list) -> list:
+        """The guesses not seen before, not known in every domain already, not too big."""
+        known = [known_atoms(o.domain) for o in self.problem.odes]
+        out = []
+        for g in guesses:
+            key = normal_form(g.formula)
+            if key in self.seen or degree_bound(g.formula) > MAX_DEGREE:
+                continue
+            self.seen.add(key)
+            if known and all(key in k for k in known):
+                continue
+            out.append(g)
+        return out
+
+    def init_filter(self, guesses: list) -> Generator:
+        """Sub-plan: the guesses that init implies (decided)."""
+        obs = []
+        for g in guesses:
+            self.count += 1
+            obs.append(self.ob(f"g{self.count}/init", implication(self.problem.init, g.formula),
+                               f"init implies the candidate {to_infix(g.formula)}",
+                               "implication"))
+        results = yield obs
+        return [g for g, r in zip(guesses, results) if r.verdict is Verdict.PROVED]
+
+    def proof_pass(self, methods: tuple) -> Generator:
+        """Sub-plan: one pass over the pending guesses, each proved invariant in every mode
+        (by any of ``methods``) with the accepted conjuncts cut into the domain; accepts
+        those proved.  Returns whether one was accepted."""
+        cut = [c.formula for c in self.accepted]
+        odes = self.problem.odes
+        plans = []
+        for g in self.pending:
+            self.count += 1
+            plans.append(parallel([invariance_plan(
+                ODE(o.field, sympy.And(o.domain, *cut), o.context, o.gens, o.ideal, o.mode),
+                g.formula, prefix=f"{self.prefix}/g{self.count}/{o.mode or 'ode'}/{m}",
+                provenance=self.provenance, method=m) for o in odes for m in methods]))
+        outcomes = yield from parallel(plans)
+        still = []
+        for g, outs in zip(self.pending, outcomes):
+            per_mode = [outs[i * len(methods):(i + 1) * len(methods)] for i in range(len(odes))]
+            proofs = [next((x for x in mine if x.proved), None) for mine in per_mode]
+            if all(p is not None for p in proofs):
+                self.accepted.append(Conjunct(g.formula, g.found_by, g.stage, {
+                    (o.mode or "ode"): p.rule for o, p in zip(odes, proofs)}))
+                self.out.attempts += [(a.obligation, a.result) for p in proofs
+                                      for a in p.attempts if a.used]
+            else:
+                still.append(g)
+        progress = len(still) < len(self.pending)
+        self.pending = still
+        return progress
+
+    def saturate(self, lzz: bool) -> Generator:
+        """Sub-plan: proof passes (the cheap rules; then, with ``lzz``, the complete one) while
+        a pass accepts a guess.  Returns whether some guess was accepted."""
+        any_new = False
+        while self.pending and not self.late():
+            if (yield from self.proof_pass(CHEAP_METHODS)):
+                any_new = True
+                continue
+            if not lzz or self.late() or not (yield from self.proof_pass(("lzz",))):
+                break
+            any_new = True
+        return any_new
+
+    def closes(self) -> Generator:
+        """Sub-plan: does the conjunction of the accepted conjuncts imply post?  Conjuncts that
+        the domains and the conjuncts before them imply in every mode (dW) are left out when
+        post follows without them (they add no state constraint inside the domains)."""
+        P = self.problem
+        implied = [c for c in self.accepted if set(c.proofs.values()) == {"dW"}]
+        rest = [c for c in self.accepted if c not in implied]
+        for chosen in ([rest] if implied and rest else []) + [self.accepted]:
+            self.count += 1
+            inv = sympy.And(*[c.formula for c in chosen])
+            ob = self.ob(f"post{self.count}", implication(sympy.And(P.post_domain, inv), P.post),
+                         f"the generated invariant implies the postcondition {to_infix(P.post)}",
+                         "implication")
+            (r,) = yield [ob]
+            if r.verdict is Verdict.PROVED:
+                self.out.attempts.append((ob, r))
+                self.accepted = list(chosen)
+                return True
+        return False
+
+    def plan(self) -> Generator:
+        t0 = time.monotonic()
+        run = []
+        for stage in self.stages:
+            if self.late():
+                self.out.notes.append(f"the time budget ran out before stage {stage}")
+                break
+            run.append(stage)
+            try:
+                guesses = self.fresh(self.guesses(stage))
+            except (sympy.PolynomialError, ValueError, NotImplementedError) as exc:
+                self.out.notes.append(f"stage {stage}: {exc}")
+                continue
+            self.out.tried += len(guesses)
+            kept = (yield from self.init_filter(guesses)) if guesses else []
+            self.out.passed_init += len(kept)
+            self.pending += kept
+            if (yield from self.saturate(False)) and (yield from self.closes()):
+                return self.finish(True, run, t0)
+        if self.pending and not self.late() and (yield from self.saturate(True)) \
+                and (yield from self.closes()):
+            return self.finish(True, run, t0)
+        return self.finish(False, run, t0)
+
+    def finish(self, closed: bool, run: list, t0: float) -> Generated:
+        out = self.out
+        out.conjuncts, out.closed, out.stages = tuple(self.accepted), closed, tuple(run)
+        out.seconds = time.monotonic() - t0
+        if not closed:
+            out.reason = (f"no conjunction of the {len(self.accepted)} proved candidates (of "
+                          f"{out.tried} generated, {out.passed_init} true initially) implies "
+                          f"the postcondition" if self.accepted else
+                          f"none of the {out.tried} candidates generated ({out.passed_init} "
+                          f"true initially) is proved invariant")
+        return out
+
+
+def generation_plan(problem: Problem, *, degree: int = 3, prefix: str = "invgen",
+                    provenance: Provenance | None = None, deadline: float | None = None,
+                    stages: tuple = STAGES, darboux_seconds: float = 20.0) -> Generator:
+    """A plan (see ``plans``) that generates and proves an invariant for ``problem``; returns
+    a :class:`Generated`.  ``deadline`` (time.monotonic()): no new stage or pass after it;
+    ``darboux_seconds``: the Darboux search's limit per mode."""
+    provenance = provenance or Provenance("invgen")
+    return _Generation(problem, degree, prefix, provenance, deadline, tuple(stages),
+                       darboux_seconds).plan()
+
+
+# ------------------------------------------------------------------------------ specs
+
+def spec_problem(model, prop) -> Problem:
+    """The generation problem of a spec's safety claim (the loop of the modes, coherence in
+    every domain and in init).  ValueError for a model with transitions."""
+    from ..obligations.flows import mode_flow
+    from ..maths.darboux import coherence_equalities
+    if getattr(model, "has_transitions", False):
+        raise ValueError("the generator handles the loop of modes without transitions")
+    C = model.coherence
+    gens = tuple(model.state) + tuple(model.constants)
+    odes = tuple(ODE(m.field, sympy.And(m.domain, C), model.constant_facts, gens,
+                     tuple(mode_flow(model, m).ideal), m.name) for m in model.modes.values())
+    eqs, positive = coherence_equalities(C)
+    values = {s: c.value for s, c in model.constants.items() if c.value is not None}
+    params = tuple(s for s, c in model.constants.items() if c.value is None)
+    return Problem(odes, sympy.And(C, prop.init), prop.post, model.constant_facts, C,
+                   tuple(model.state), values, params, tuple(eqs), tuple(positive))
