@@ -17,6 +17,7 @@ LAZY_COMMANDS = {
     "lint": "stationkeep_cli.commands.lint:lint_command",
     "darboux": "stationkeep_cli.commands.invariants:darboux_command",
     "integrals": "stationkeep_cli.commands.invariants:integrals_command",
+    "invariant": "stationkeep_cli.commands.invariants:invariant_command",
     "import": "stationkeep_cli.commands.kyx:import_command",
     "check-kyx": "stationkeep_cli.commands.kyx:check_kyx_command",
     "simulate": "stationkeep_cli.commands.sim:simulate_command",
