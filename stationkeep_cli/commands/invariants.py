@@ -1,7 +1,10 @@
 """``skverify darboux``, ``skverify integrals`` and ``skverify invariant``: invariant generation
 from the spec's modes (and, for ``invariant``, from an archive entry: prove/invgen.py).
 
-Wiring and printing only; the mathematics is in ``darboux.py``.  The spine registers both
+Wiring and printing only; the mathematics is in ``darboux.py`` and ``prove/invgen.py``.
+
+One piece (about 700 lines): the three commands share the usage errors, the model and variable
+selection and the printing helpers (infix, tables, safety: snippets).  The spine registers both
 commands on the ``skverify`` group (``cli.add_command``).
 """
 from __future__ import annotations
