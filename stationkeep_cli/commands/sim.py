@@ -37,6 +37,17 @@ def start_from(model, text: str | None, *, flag: str = "--from"):
     return sim.start, sim.start_text
 
 
+CONSTANTS_HELP = ("Values of the spec's symbolic constants (c: {assume: ...}) for this run, e.g. "
+                  "\"c=4/5, g=981/100\" (exact terms; each must satisfy its assumption); "
+                  "overrides simulation.constants.")
+
+
+def simulation_model_of(spec, constants: str | None):
+    """The spec's model with its symbolic constants given their simulation values."""
+    from ..sim.constants import simulation_model
+    return simulation_model(load_model(spec), constants)
+
+
 def _state_text(state, names) -> str:
     return ", ".join(f"{k}={state[k]:.6g}" for k in names if k in state)
 
@@ -97,8 +108,10 @@ def render_trajectory(model, traj, start_text: str, goal: str | None, until: flo
         lines.append(f"  (set membership up to a tolerance of {tol} times the size of each "
                      f"comparison's terms: <= and = hold within it, < and != by more than it; an "
                      f"invariant is left only beyond it, and at least {tol} beyond)")
-    lines.append(f"  end: {traj.message}; {plural(traj.switches, 'switch', 'switches')}, "
-                 f"{plural(len(traj.sliding), 'sliding interval')}, "
+    moves = (f"{plural(traj.jumps, 'jump')}" if traj.hybrid else
+             f"{plural(traj.switches, 'switch', 'switches')}, "
+             f"{plural(len(traj.sliding), 'sliding interval')}")
+    lines.append(f"  end: {traj.message}; {moves}, "
                  f"{plural(len(traj.t), 'sample')} in {traj.seconds:.3g} s; coherence drift "
                  f"{traj.coherence_drift:.2g}")
     lines.append(f"  ({NOT_A_PROOF})")
@@ -132,8 +145,9 @@ def _write_csv(path: Path, traj) -> None:
               help="Print the trajectory (events, visits, samples) as JSON, and nothing else.")
 @click.option("--csv", "csv_file", type=click.Path(path_type=Path, dir_okay=False),
               help="Also write the samples (t, mode, variables) to this CSV file.")
+@click.option("--constants", "constants", metavar="ASSIGNMENTS", help=CONSTANTS_HELP)
 @handle_errors
-def simulate_command(spec, start, until, cartesian, as_json, csv_file):
+def simulate_command(spec, start, until, cartesian, as_json, csv_file, constants):
     """Simulate SPEC's hybrid program numerically from one coherent start.
 
     Modes switch where their domains end (event detection on the switching surfaces); sliding
@@ -146,6 +160,12 @@ def simulate_command(spec, start, until, cartesian, as_json, csv_file):
     A run in the model's own coordinates stops at a finite-time blow-up (station keeping:
     e = 1/d as d -> 0, the paper's phi = 0 case); --cartesian crosses it.
 
+    With transitions (an automaton) the run starts in initial_mode (else the first mode whose
+    domain holds), takes a transition as soon as its guard holds (an event), applies its reset
+    (x: '*' keeps the old value, and says so), and stops when the mode's flow leaves its domain
+    with no transition enabled (blocked) or when jumps accumulate (a Zeno run, e.g. a bouncing
+    ball with c < 1: 50 jumps within 0.001 time units; cut with a message).
+
     Exit status: 0 simulated; 1 a safety invariant that held at the start was left
     (refuted-by-simulation); 2 bad input (unknown variable in --from, incoherent state, spec).
     Simulation uses floating point and proves nothing.
@@ -153,12 +173,15 @@ def simulate_command(spec, start, until, cartesian, as_json, csv_file):
     from ..sim.simspec import cartesian_spec, simulation_spec
     from ..sim.simulate import SimOptions, Simulator
 
-    model = load_model(spec)
+    model = simulation_model_of(spec, constants)
     sim = simulation_spec(model)
     state, text = start_from(model, start)
     cs = cartesian_spec(model)
     if cartesian and cs is None:
         raise click.UsageError("--cartesian: the spec has no cartesian block")
+    if cartesian and model.has_transitions:
+        raise click.UsageError("--cartesian: a spec with transitions is simulated in the "
+                               "model's own coordinates")
     from ..sim.simspec import watch_sets
     watch, goal = watch_sets(model, sim)
     options = SimOptions(until=until or sim.until, max_step=sim.max_step, tol=sim.tolerance)
@@ -237,8 +260,9 @@ def run_falsification(model, n: int, seed: int, outdir: Path, *, only=()) -> tup
               help="Horizon of the drawn trajectories (default: the spec's simulation.until).")
 @click.option("--grid", "grid", type=click.IntRange(50, 3000), default=500, show_default=True,
               help="Grid points along the plane's x axis on which the formulas are evaluated.")
+@click.option("--constants", "constants", metavar="ASSIGNMENTS", help=CONSTANTS_HELP)
 @handle_errors
-def plot_command(spec, output, what, start, until, grid):
+def plot_command(spec, output, what, start, until, grid, constants):
     """Draw SPEC's phase plane (simulation.window, e.g. phi x d) with matplotlib.
 
     Every set is drawn from the spec's own formulas evaluated on a grid (safety invariants,
@@ -259,7 +283,7 @@ def plot_command(spec, output, what, start, until, grid):
     Exit status: 0 image written; 2 bad input (spec, flag, nothing to draw).
     """
     from ..sim.plot import parse_what, render
-    model = load_model(spec)
+    model = simulation_model_of(spec, constants)
     try:
         panels = parse_what(what, model)
     except ValueError as exc:
@@ -286,8 +310,9 @@ def plot_command(spec, output, what, start, until, grid):
               help="Refinements of the interval enclosure (each halves the cells; the bracket "
                    "width roughly halves).")
 @click.option("--json", "as_json", is_flag=True, help="Print the areas as JSON, and nothing else.")
+@click.option("--constants", "constants", metavar="ASSIGNMENTS", help=CONSTANTS_HELP)
 @handle_errors
-def areas_command(spec, depth, as_json):
+def areas_command(spec, depth, as_json, constants):
     """Measure the area, within the window, of each safety invariant, each
     simulation.sets entry and each reachability region.  The window is simulation.window, else
     chosen from the spec's sets as for plot (see skverify plot --help): the bounds of the
@@ -306,7 +331,7 @@ def areas_command(spec, depth, as_json):
     from ..sim.areas import area
     from ..sim.phase import plane_of
     from ..sim.simspec import reachability_spec, simulation_spec
-    model = load_model(spec)
+    model = simulation_model_of(spec, constants)
     sim = simulation_spec(model)
     plane = plane_of(model, sim)
     items = [(f"invariant {n}", "invariant", p.invariant) for n, p in model.safety.items()]

@@ -28,7 +28,9 @@ from typing import Sequence
 import numpy as np
 import sympy
 
-from .numeric import CompiledFormula, CompiledTerm, constant_values, derive_state, state_columns
+from .constants import constants_from_spec
+from .numeric import (CompiledFormula, CompiledTerm, bind_constants, constant_values,
+                      derive_state, state_columns, unbound_constants)
 from .simspec import reachability_spec, simulation_spec
 from .simulate import SimOptions, Simulator, Trajectory, WatchSet
 from ..spec.formula import to_infix
@@ -99,8 +101,10 @@ class ClaimResult:
 def claims(model, only: Sequence[str] = ()) -> list[Claim]:
     out = []
     for name, prop in model.safety.items():
-        out.append(Claim(f"safety/{name}", "invariant", prop.init, prop.invariant,
-                         prop.line, f"stays in {to_infix(prop.invariant)}"))
+        # no invariant given (one is to be generated): the runs must keep the postcondition
+        target = prop.invariant if prop.invariant is not None else prop.post
+        out.append(Claim(f"safety/{name}", "invariant", prop.init, target,
+                         prop.line, f"stays in {to_infix(target)}"))
     reach = reachability_spec(model)
     if reach is not None:
         for name, lem in reach.lemmas.items():
@@ -166,6 +170,82 @@ def _fmt(state, names) -> str:
 
 def falsify(model, n: int, seed: int = 0, only: Sequence[str] = (),
             options: SimOptions = FALSIFY_OPTIONS) -> list[ClaimResult]:
+    """Falsify each claim with ``n`` seeded runs; symbolic constants without a value in
+    simulation.constants are sampled too (a few values satisfying their assumptions, the runs
+    split among them; see ``constant_choices``)."""
+    if not unbound_constants(model):
+        return _falsify_bound(model, n, seed, only, options)
+    given = constants_from_spec(model)
+    choices = constant_choices(model, given, min(n, 6), _seeded(seed, "constants"))
+    if not choices:
+        free = ", ".join(c.name for c in unbound_constants(model) if c.name not in given)
+        return [ClaimResult(c, n, 0, 0, None, 0.0, [f"no values of the symbolic constants "
+                                                     f"{free} satisfying their assumptions were "
+                                                     f"found to simulate with"])
+                for c in claims(model, only)]
+    per = [n // len(choices) + (1 if i < n % len(choices) else 0) for i in range(len(choices))]
+    merged: dict = {}
+    for values, k in zip(choices, per):
+        bound = bind_constants(model, {**given, **values})
+        text = ", ".join(f"{a}={to_infix(b)}" for a, b in values.items())
+        for r in _falsify_bound(bound, k, seed, only, options):
+            r.notes = [f"constants {text}: " + note for note in r.notes]
+            if r.first is not None:
+                r.first.message = f"with {text}: {r.first.message}"
+            merged[r.claim.id] = _merge(merged.get(r.claim.id), r)
+    return list(merged.values())
+
+
+def _merge(a, b):
+    """Two results of one claim (runs with different constants) as one."""
+    if a is None:
+        return b
+    a.requested += b.requested
+    a.samples += b.samples
+    a.counterexamples += b.counterexamples
+    a.first = a.first or b.first
+    a.seconds += b.seconds
+    a.notes += b.notes
+    a.ended_early += b.ended_early
+    if b.worst_fraction is not None:
+        a.worst_fraction = max(a.worst_fraction or 0.0, b.worst_fraction)
+    return a
+
+
+def constant_choices(model, given, k: int, rng, *, tries: int = 2000) -> list[dict]:
+    """Up to k assignments of the symbolic constants not in ``given`` (name -> exact rational,
+    hundredths in [-10, 10] or in simulation.sample's interval for that name) that satisfy
+    every assumption exactly, drawn with ``rng``."""
+    free = [c for c in unbound_constants(model) if c.name not in given]
+    raw = (model.spec.data.get("simulation") or {}).get("sample") or {}
+    box = {c.name: _sample_interval(model, raw.get(c.name)) for c in free}
+    exact = dict(constant_values(model))
+    exact.update({c.symbol: given[c.name] for c in unbound_constants(model) if c.name in given})
+    facts = sympy.And(*[c.facts for c in unbound_constants(model)]).subs(exact)
+    out = []
+    for _ in range(tries):
+        if len(out) >= k:
+            break
+        values = {c.name: sympy.Rational(int(round(rng.uniform(*box[c.name]) * 100)), 100)
+                  for c in free}
+        if facts.subs({c.symbol: values[c.name] for c in free}) is sympy.true:
+            out.append(values)
+    return out
+
+
+def _sample_interval(model, text) -> tuple:
+    """A constant's sampling interval: simulation.sample's, else [-10, 10]."""
+    if not isinstance(text, str):
+        return (-10.0, 10.0)
+    from ..spec.formula import FormulaContext, parse_interval
+    ctx = FormulaContext(symbols={}, file=model.source, what="simulation.sample")
+    lo, hi, _, _ = parse_interval(text, ctx)
+    return (float(lo), float(hi))
+
+
+def _falsify_bound(model, n: int, seed: int, only: Sequence[str],
+                   options: SimOptions) -> list[ClaimResult]:
+    """``falsify`` on a model whose constants all have values."""
     sim_spec = simulation_spec(model)
     base = [v.name for v in model.variables if v.abstracts is None]
     tol = sim_spec.tolerance

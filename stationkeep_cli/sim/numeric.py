@@ -16,7 +16,7 @@ Two readings of a formula:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -26,14 +26,31 @@ from sympy.logic.boolalg import Boolean, BooleanFalse, BooleanTrue
 from ..spec.formula import to_infix
 
 __all__ = ["Atom", "CompiledFormula", "CompiledTerm", "CompiledVector", "constant_values", "derive_state",
-           "state_columns"]
+           "state_columns", "bind_constants", "unbound_constants"]
 
 _REL = {"<": "<", "<=": "<=", "==": "=", "!=": "!="}
 
 
 def constant_values(model) -> dict:
-    """symbol -> exact value of every named constant of the model."""
-    return {sym: c.value for sym, c in model.constants.items()}
+    """symbol -> exact value of every named constant of the model that has one (a symbolic
+    constant, ``c: {assume: ...}``, has a value only once ``bind_constants`` gave it one)."""
+    return {sym: c.value for sym, c in model.constants.items() if c.value is not None}
+
+
+def unbound_constants(model) -> list:
+    """The symbolic constants that have no value (simulation cannot evaluate them)."""
+    return [c for c in model.constants.values() if c.value is None]
+
+
+def bind_constants(model, values: Mapping[str, sympy.Expr]):
+    """The model with its symbolic constants given exact ``values`` (name -> number), for
+    simulation only: the constants keep their assumptions as facts."""
+    if not values:
+        return model
+    consts = {sym: (replace(c, value=sympy.sympify(values[c.name], strict=True))
+                    if c.value is None and c.name in values else c)
+              for sym, c in model.constants.items()}
+    return replace(model, constants=consts)
 
 
 @dataclass(frozen=True)
@@ -51,6 +68,17 @@ class Atom:
         if self.rel == "=":
             return -np.abs(v)
         return np.abs(v)
+
+    def relaxed_margin(self, v, tol: float = 0.0, strict_tol: float | None = None):
+        """A continuous value that is >= 0 exactly where ``holds(v, tol, strict_tol)`` is
+        true (up to its boundary): the event function of 'the atom becomes true'."""
+        if strict_tol is not None and self.rel in ("<", "!="):
+            return (-v - strict_tol) if self.rel == "<" else (np.abs(v) - strict_tol)
+        if self.rel in ("<", "<="):
+            return tol - v
+        if self.rel == "=":
+            return tol - np.abs(v)
+        return np.abs(v) + tol
 
     def holds(self, v, tol: float = 0.0, strict_tol: float | None = None):
         """Truth of the atom, relaxed by tol; with strict_tol, strict comparisons must hold by
@@ -187,6 +215,18 @@ class CompiledFormula:
             if i is None:
                 return np.full(shp, np.inf if v else -np.inf)
             return np.asarray(self.atoms[i].margin(v), dtype=float)
+        return self._walk(self._tree, vals, leaf, np.fmin, np.fmax, shape)
+
+    def relaxed_margin(self, *cols, tol: float = 0.0, strict_tol: float | None = None):
+        """min over &, max over | of the atoms' relaxed margins: >= 0 where ``holds`` with the
+        same tolerances is true (continuous: it serves as an event function)."""
+        vals = self.atom_values(*cols)
+        shape = np.broadcast(*cols).shape if cols else ()
+
+        def leaf(i, v, shp):
+            if i is None:
+                return np.full(shp, np.inf if v else -np.inf)
+            return np.asarray(self.atoms[i].relaxed_margin(v, tol, strict_tol), dtype=float)
         return self._walk(self._tree, vals, leaf, np.fmin, np.fmax, shape)
 
     def failing(self, *vals, tol: float = 0.0, strict_tol: float | None = None) -> list[str]:

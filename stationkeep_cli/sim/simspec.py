@@ -75,6 +75,8 @@ SIMULATION_KEYS = {"from": "the default start, e.g. \"d=6, phi=1/2\"",
                    "falsify_until": "horizon of falsification runs of safety invariants",
                    "sets": "further named sets (formulas) to draw and measure",
                    "trajectories": "named starts drawn by the plots",
+                   "constants": "values of the symbolic constants for simulation, e.g. "
+                                "{g: 981/100, c: 4/5} (each must satisfy its assumption)",
                    "description": "free text"}
 
 _NAME = re.compile(r"\s*([A-Za-z][A-Za-z0-9_]*)\s*=(?!=)(.*)\Z", re.S)
@@ -100,14 +102,16 @@ def _split_top(text: str) -> list[str]:
 
 
 def parse_assignments(text, model, *, file: str, line: int | None = None,
-                      what: str = "the start") -> dict[str, sympy.Expr]:
-    """``name = term, ...`` -> {name: exact value}.  Names must be state variables; terms are
-    parsed by the spec grammar over the model's constants (so ``7*pi/4`` and ``s/2`` work)."""
+                      what: str = "the start", names=None,
+                      kind: str = "variable") -> dict[str, sympy.Expr]:
+    """``name = term, ...`` -> {name: exact value}.  Names must be state variables (or one of
+    ``names``, e.g. the symbolic constants); terms are parsed by the spec grammar over the
+    model's constants with values (so ``7*pi/4`` and ``s/2`` work)."""
     def err(msg):
         return SpecError(msg, file=file, line=line)
     if not isinstance(text, str) or not text.strip():
         raise err(f"empty {what}: expected assignments such as \"d=10, phi=2\"")
-    names = [v.name for v in model.variables]
+    names = list(names) if names is not None else [v.name for v in model.variables]
     consts = constant_values(model)
     ctx = FormulaContext(symbols={c.name: c for c in consts}, file=file, line=line,
                          what=f"value in {what}")
@@ -118,7 +122,7 @@ def parse_assignments(text, model, *, file: str, line: int | None = None,
             raise err(f"expected 'name = value' in {what}, found {part.strip()!r}")
         name, rhs = m.group(1), m.group(2)
         if name not in names:
-            raise err(f"unknown variable '{name}' in {what} (variables: {', '.join(names)})")
+            raise err(f"unknown {kind} '{name}' in {what} ({kind}s: {', '.join(names)})")
         if name in out:
             raise err(f"'{name}' is assigned twice in {what}")
         value = parse_term(rhs, ctx).subs(consts)
@@ -495,10 +499,11 @@ def _simulation_sample(model, raw, base, consts) -> dict:
         if not isinstance(rs, dict):
             raise spec.error("simulation.sample must map variables to intervals", *P, "sample")
         for name, text in rs.items():
-            if name not in {v.name for v in base}:
+            symbolic = [c.name for c in model.constants.values() if c.value is None]
+            if name not in {v.name for v in base} | set(symbolic):
                 raise spec.error(f"simulation.sample: '{name}' is not a variable without "
-                                 f"'abstracts' ({', '.join(v.name for v in base)})",
-                                 *P, "sample", name)
+                                 f"'abstracts' ({', '.join(v.name for v in base)}) or a "
+                                 f"symbolic constant", *P, "sample", name)
             sample[name] = parse_interval(text, _ctx(model, consts, (), f"sample of '{name}'",
                                                      *P, "sample", name))
     return sample

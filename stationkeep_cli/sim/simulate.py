@@ -34,6 +34,7 @@ import numpy as np
 import sympy
 from scipy.integrate import solve_ivp
 
+from .jumps import compile_transitions, initial_mode, zeno_message
 from .numeric import CompiledFormula, CompiledTerm, CompiledVector, constant_values
 from ..spec.formula import to_infix
 
@@ -56,6 +57,8 @@ class SimOptions:
     chatter: int = 50            # this many segments in a row shorter than chatter_dt, or this
     chatter_dt: float = 1e-6     # many switches within chatter_window: chattering (the run stops)
     chatter_window: float = 1e-3
+    zeno: int = 50               # this many jumps of a transition within zeno_window: a Zeno
+    zeno_window: float = 1e-3    # run (the run is cut)
 
     def sample_dt(self) -> float:
         return self.dt if self.dt else min(0.02, self.until / 2000.0)
@@ -145,6 +148,9 @@ class Trajectory:
     watch_tols: dict = field(default_factory=dict)    # watch name -> its membership tolerance
     coherence_drift: float = 0.0
     start: dict = field(default_factory=dict)
+    hybrid: bool = False             # the spec has transitions (an automaton)
+    jumps: int = 0                   # transitions taken (the report's "jump" events)
+    jump_points: list = field(default_factory=list)   # dicts: t, transition, from, to, before, after
 
     @property
     def t_end(self) -> float:
@@ -187,7 +193,8 @@ class Trajectory:
                 "visits": {k: {"kind": self.watch_kinds.get(k), "intervals": v,
                                "tolerance": self.watch_tols.get(k)}
                            for k, v in self.visits.items()},
-                "coherence_drift": self.coherence_drift}
+                "coherence_drift": self.coherence_drift,
+                **({"jumps": self.jumps, "jump_points": self.jump_points} if self.hybrid else {})}
 
     def to_json(self) -> dict:
         out = self.summary_json()
@@ -356,6 +363,8 @@ class _Run:
     short: int = 0
     segments: int = 0
     recent: list = field(default_factory=list)      # times of the last switches (chattering)
+    jump_times: list = field(default_factory=list)  # times of the transitions taken (Zeno)
+    jump_points: list = field(default_factory=list)
 
 
 def _sample_times(t0: float, opts: SimOptions) -> np.ndarray:
@@ -437,6 +446,14 @@ class Simulator:
                     mine.add(j)
             self._watch_levels.append(mine)
         self._coh = CompiledFormula(model.coherence, model.state, consts)
+        # an automaton (transitions with guards and resets) unless the run is restricted to some
+        # modes or a domain (a reachability lemma's single flow)
+        self.hybrid = bool(getattr(model, "has_transitions", False)) and modes is None \
+            and domain is None
+        if self.hybrid and self.map.coordinates != "model":
+            raise ValueError("a spec with transitions is simulated in the model's own coordinates "
+                             "(not --cartesian)")
+        self._jumps = compile_transitions(model) if self.hybrid else {}
         # angles: wrapped when the range is one period and no field depends on the angle
         self._wrap = []
         if self.map.coordinates == "model":
@@ -540,6 +557,8 @@ class Simulator:
 
     def _step(self, rec: _Run, opts: SimOptions) -> None:
         """One continuous segment: choose how to go on, record the change, flow, check the end."""
+        if self.hybrid:
+            return self._hybrid_step(rec, opts)
         rec.segments += 1
         if rec.segments > opts.max_segments:
             raise _Stop("stuck", f"more than {opts.max_segments} continuous segments "
@@ -558,6 +577,78 @@ class Simulator:
         rec.t, rec.y, why = self._segment(rec.current, rec.t, rec.y, opts, rec.T, rec.Y,
                                           rec.labels, rec.crossings)
         self._end_segment(rec, t0, why, opts)
+
+    # -- transitions (sim/jumps.py) -------------------------------------------------------------
+    def _hybrid_step(self, rec: _Run, opts: SimOptions) -> None:
+        """The automaton: start in the initial mode, take an enabled transition at once, else
+        flow until a guard becomes true (the jump) or the domain ends (blocked)."""
+        rec.segments += 1
+        if rec.segments > opts.max_segments:
+            raise _Stop("stuck", f"more than {opts.max_segments} continuous segments "
+                                 f"by t={rec.t:.6g}")
+        if rec.current is None:
+            m = self.map.to_model(rec.y)
+            first = initial_mode(self.model, lambda n: self._inside(n, m))
+            if first is None:
+                raise _Stop("blocked", self._blocked_message(rec.t, rec.y))
+            self._enter(rec, first, opts)
+            rec.current = first
+        m = self.map.to_model(rec.y)
+        ready = next((j for j in self._jumps.get(rec.current, ())
+                      if j.enabled(m, opts.tol, opts.strict_tol)), None)
+        if ready is not None:
+            return self._take_jump(rec, ready, opts)
+        mode = self.model.modes[rec.current]
+        if not self._can_continue(mode, rec.y):
+            raise _Stop("blocked", self._stuck_message(rec))
+        t0 = rec.t
+        rec.t, rec.y, why = self._segment(rec.current, rec.t, rec.y, opts, rec.T, rec.Y,
+                                          rec.labels, rec.crossings)
+        if isinstance(why, tuple):
+            jump = self._jumps[rec.current][why[1]]
+            if why[0] == "jump" or (why[0] == "guard-surface" and jump.enabled(
+                    self.map.to_model(rec.y), opts.tol, opts.strict_tol)):
+                return self._take_jump(rec, jump, opts)
+            return None        # an equation of a guard crossed (guard false) or re-armed
+        if why in ("blow-up", "left-range", "failed"):
+            self._end_segment(rec, t0, why, opts)
+
+    def _take_jump(self, rec: _Run, jump, opts: SimOptions) -> None:
+        """Apply a transition's reset at the current time, record it, and cut a Zeno run."""
+        before = np.asarray(self.map.to_model(rec.y), dtype=float)
+        after = jump.apply(before)
+        t = rec.t          # the state before the jump is the last sample already
+        rec.y = self.map.from_model(after)
+        rec.current = jump.target
+        rec.T.append(t)
+        rec.Y.append(np.array(rec.y))
+        rec.labels.append(jump.target)
+        names = [v.name for v in self.model.variables]
+        rec.jump_times.append(t)
+        rec.jump_points.append({"t": t, "transition": jump.text, "from": jump.source,
+                                "to": jump.target,
+                                "before": {n: _num(float(x)) for n, x in zip(names, before)},
+                                "after": {n: _num(float(x)) for n, x in zip(names, after)}})
+        rec.events.append(Event(t, "jump", jump.detail(before, after), self._state(rec.y)))
+        zeno = zeno_message(rec.jump_times, opts.zeno, opts.zeno_window)
+        if zeno is not None:
+            raise _Stop("zeno", zeno)
+
+    def _stuck_message(self, rec: _Run) -> str:
+        """Why an automaton's run cannot go on: its mode's flow leaves the domain and no
+        transition is enabled."""
+        m = self.map.to_model(rec.y)
+        name = rec.current
+        failing = self.domains[name].failing(*m, tol=self.options.tol,
+                                             strict_tol=self.options.strict_tol)
+        why = (f"{failing[0]} fails" if failing else "its flow leaves its domain")
+        tol, strict = self.options.tol, self.options.strict_tol
+        guards = [f"{j.source} -> {j.target}: "
+                  + " & ".join(j.guard.failing(*m, tol=tol, strict_tol=strict) or ["?"])
+                  + " fails" for j in self._jumps.get(name, ())]
+        return (f"no transition is enabled and mode {name} cannot flow at t={rec.t:.6g} "
+                f"({why}" + (f"; {'; '.join(guards)}" if guards else "; it has no transitions")
+                + ")")
 
     def _enter(self, rec: _Run, nxt, opts: SimOptions) -> None:
         """Record the start, a switch or the start of a sliding motion (chattering stops)."""
@@ -628,7 +719,8 @@ class Simulator:
         traj = Trajectory(self.map.coordinates, tuple(self.map.names),
                           tuple(v.name for v in self.model.variables), Tn, Yn, Mn, modes,
                           rec.events, rec.sliding, status, message, rec.switches,
-                          time.perf_counter() - clock, start=dict(start))
+                          time.perf_counter() - clock, start=dict(start), hybrid=self.hybrid,
+                          jumps=len(rec.jump_times), jump_points=rec.jump_points)
         self._visits(traj, rec.crossings)
         traj.coherence_drift = self._drift(Mn)
         return traj
@@ -693,7 +785,7 @@ class Simulator:
     def _segment(self, current, t0, y0, opts, T, Y, labels, crossings):
         """Flow one mode (or slide) from t0 until a terminal event or the horizon."""
         if isinstance(current, str):
-            rhs, terms = self._mode_flow(current, opts)
+            rhs, terms = self._mode_flow(current, opts, y0)
         else:
             rhs, terms = self._sliding_flow(current)
         for i, lo, hi, periodic, vname in self._wrap:
@@ -723,7 +815,7 @@ class Simulator:
             return self._terminal_stop(sol, terms, nterm, lab, T, Y, labels, crossings)
         return opts.until, np.array(sol_y[:, -1]), "until"
 
-    def _mode_flow(self, current, opts):
+    def _mode_flow(self, current, opts, y0=None):
         """A mode's field and its terminal events: each domain atom crossed outwards."""
         tmap = self.map
         mode = self.model.modes[current]
@@ -735,7 +827,36 @@ class Simulator:
                  # the crossing (just past it: an atom that is 0 at the start would
                  # otherwise be "crossed" at the start) and tol beyond (a start just outside)
                  for shift in (_EPS_EVENT, opts.tol)]
+        if self._jumps.get(current):
+            terms += self._guard_terms(current, opts, self.map.to_model(y0))
         return rhs, terms
+
+    def _guard_terms(self, current, opts, m0):
+        """The events of a mode's guards: the guard's relaxed margin crossing 0 upwards (the
+        jump); and, for each equation e = 0 of a guard (whose margin tol - |e| may rise and
+        fall within one step), e crossing 0 when the run starts off the surface (then the
+        whole guard is tested), else |e| leaving 2*tol (the crossing is watched again)."""
+        terms = []
+        tmap, tol = self.map, opts.tol
+        for jump in self._jumps[current]:
+            terms.append((("jump", jump.index), self._guard_event(jump, opts), 1))
+            for i in jump.equalities:
+                e0 = jump.guard.atom_scalar(i, *m0)
+                if abs(e0) > tol:
+                    terms.append((("guard-surface", jump.index),
+                                  self._atom_event(jump.guard, i, 0.0), 0))
+                else:
+                    terms.append((("re-arm", jump.index),
+                                  self._atom_event(jump.guard, i, 2 * tol, square=True), 1))
+        return terms
+
+    def _atom_event(self, formula, i, level: float, square: bool = False):
+        tmap = self.map
+
+        def ev(t, z):
+            v = formula.atom_scalar(i, *tmap.to_model(z))
+            return v * v - level * level if square else v - level
+        return ev
 
     def _sliding_flow(self, current):
         """The Filippov field of a sliding motion and its terminal events: a side no longer
@@ -822,6 +943,13 @@ class Simulator:
         def ev(t, z):
             m = tmap.to_model(z)
             return f.atom_scalar(ai, *m) - c * _scale(size.scalar(*m), floor)
+        return ev
+
+    def _guard_event(self, jump, opts):
+        tmap, tol, strict = self.map, opts.tol, opts.strict_tol
+
+        def ev(t, z):
+            return jump.margin(tmap.to_model(z), tol, strict)
         return ev
 
     def _lie_event(self, MA, MB, ia, which):
