@@ -33,7 +33,7 @@ from ..errors import Unsupported
 from . import ast as A
 
 __all__ = ["Unsupported", "Definition", "definitions_table", "dl_name", "term_to_sympy",
-           "formula_to_sympy", "KYX_MATH"]
+           "formula_to_sympy", "KYX_MATH", "clear_denominators"]
 
 # the functions of KeYmaera X's kyx.math package (and the legacy built-ins): never polynomial
 KYX_MATH = frozenset({"abs", "min", "max", "sqrt", "div", "exp", "e", "sin", "cos", "pi", "tan",
@@ -235,3 +235,39 @@ def formula_to_sympy(ast, symbols: MutableMapping[str, sympy.Symbol] | None = No
     """A first-order dL formula -> an exact sympy Boolean (see the module docstring)."""
     return _Translator({} if symbols is None else symbols, definitions, strict,
                        polynomial).formula(ast)
+
+
+def _denominator_sign(den, signs: Mapping) -> int | None:
+    """The sign of a denominator that is a constant times powers of symbols of known strict
+    sign (``signs``: symbol -> 1 or -1), else None."""
+    coeff, factors = sympy.factor_list(den)
+    sign = 1 if coeff > 0 else -1
+    for base, exp in factors:
+        if base.is_number:
+            sign *= 1 if base > 0 or exp % 2 == 0 else -1
+            continue
+        if not (base.is_Symbol and base in signs):
+            return None
+        sign *= signs[base] ** int(exp)
+    return sign
+
+
+def clear_denominators(f, signs: Mapping):
+    """``f`` with every comparison ``a ~ b`` over rational terms multiplied out exactly: with
+    ``a - b = n/d`` and the sign of ``d`` known (a constant times powers of symbols whose strict
+    sign ``signs`` gives: facts that hold wherever ``f`` is evaluated), ``n*sign(d) ~ 0``.  A
+    denominator of unknown sign is :class:`Unsupported`."""
+    if f is sympy.true or f is sympy.false or isinstance(f, bool):
+        return f
+    if isinstance(f, sympy.core.relational.Relational):
+        diff = f.lhs - f.rhs
+        num, den = sympy.fraction(sympy.together(diff))
+        if den.is_number:
+            return f
+        sign = _denominator_sign(sympy.expand(den), signs)
+        if sign is None:
+            raise Unsupported(f"division by {den}, whose sign the precondition does not fix")
+        return f.func(sympy.expand(num * sign), 0, evaluate=False)
+    if isinstance(f, Boolean) and f.args:
+        return f.func(*[clear_denominators(a, signs) for a in f.args])
+    return f

@@ -53,7 +53,8 @@ from ..errors import SkverifyError, SpecError
 from ..maths.lie import atoms_nnf
 from ..obligation import Obligation, Provenance
 from ..spec.formula import to_infix
-from .convert import Candidate, Imported, Skipped, convert_archive
+from .boxcheck import plan_box_entry
+from .convert import BoxProblem, Candidate, Imported, Skipped, convert_archive
 from .runner import Interrupted, Task, TaskFailed, parallel, run_plans
 
 __all__ = ["Outcome", "ArchiveReport", "plan_entry", "check_archive", "check_imported",
@@ -529,6 +530,12 @@ def plan_entry(imp: Imported, *, backend: str = "z3", timeout: float = 10.0,
     return _Planner(imp, backend, timeout, use_lzz).plan()
 
 
+def _box_plan(problem: BoxProblem, backend: str, timeout: float):
+    """The plan of a box-fragment entry (boxcheck.py), its outcome as an :class:`Outcome`."""
+    fields = yield from plan_box_entry(problem, backend=backend, timeout=timeout)
+    return Outcome(**fields)
+
+
 # ---------------------------------------------------------------------- spec round trip
 
 def roundtrip_problems(imp: Imported, candidate: Candidate | None = None) -> list[str]:
@@ -608,6 +615,9 @@ def check_imported(items: list, *, jobs: int = 1, timeout: float = 10.0, backend
     for it in items:
         if isinstance(it, Skipped):
             outcomes[it.index] = _skipped_outcome(it)
+            continue
+        if isinstance(it, BoxProblem):
+            plans[it.index] = _box_plan(it, backend, timeout)
             continue
         plans[it.index] = plan_entry(it, backend=backend, timeout=timeout, use_lzz=use_lzz)
     by_index = {it.index: it for it in items}

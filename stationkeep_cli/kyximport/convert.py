@@ -20,8 +20,12 @@ and ``if`` as ``{?F; a} ++ {?!F; b}``)::
   counterexample runs of :mod:`.check`, the initial condition of an ODE's ``@invariant`` cuts).
 * a sequence ``?G1; ODE1; ?G2; ODE2; ...`` is checked as the loop of its ODEs (its runs are
   runs of that loop: sound for proofs); only the run of duration 0 is used to refute it.
-* discrete assignments (``x := t``, ``x := *``), choices outside a loop, nested loops and hybrid
-  games are not supported yet: the entry is listed with the reason.
+* every other entry of dL's box fragment -- discrete assignments (``x := t``, ``x := *``),
+  choices outside a loop, nested loops, boxes in the pre- and postcondition, ``\forall`` --
+  becomes a :class:`BoxProblem` (no spec; check-kyx decides it by the rules of
+  prove/programs.py, see boxcheck.py); division by a symbol whose sign the precondition fixes
+  (``B > 0``, constant along the program) is multiplied out exactly (to_sympy.clear_denominators).
+  Hybrid games, diamonds and equivalences of modal formulas are listed with the reason.
 
 Variables.  A symbol with an ODE in some mode is a state variable (its right-hand side is 0 in
 the modes without one); every other symbol (program variables that no ODE changes, declared
@@ -36,7 +40,7 @@ the ODE (one ODE: a chain of differential cuts, each proved under the previous o
 arguments of ``loop(...)`` and of ``dC(...)``/``diffInvariant(...)`` in the tactics; then the
 obvious guesses: the postcondition, the precondition, both, and (one ODE) the domain.
 
-One piece (about 740 lines): the shapes an entry may take and their translation read as one case
+One piece (about 960 lines): the shapes an entry may take and their translation read as one case
 analysis (convert_entry is a short driver over one helper per step: definitions, program shape,
 ODEs, candidates, parameters).
 """
@@ -428,9 +432,11 @@ class _Translator:
     table: _SymbolTable
     defs: dict
 
-    def formula(self, ast, what):
-        """A formula, an :class:`Unsupported` error prefixed with ``what``."""
-        return _where(what, formula_to_sympy, ast, self.table, definitions=self.defs)
+    def formula(self, ast, what, polynomial=True):
+        """A formula, an :class:`Unsupported` error prefixed with ``what`` (``polynomial=False``:
+        rational terms kept, see to_sympy)."""
+        return _where(what, formula_to_sympy, ast, self.table, definitions=self.defs,
+                      polynomial=polynomial)
 
     def term(self, ast, what):
         """A term, an :class:`Unsupported` error prefixed with ``what``."""
@@ -726,7 +732,11 @@ def convert_archive(text: str, file: str | None = None) -> list:
         try:
             out.append(convert_entry(e, index=i, file=file, shared=shared, used_names=used))
         except Unsupported as exc:
-            out.append(Skipped(e.name, i, str(exc), e.kind))
+            try:
+                out.append(convert_box_entry(e, index=i, file=file, shared=shared,
+                                             used_names=used, why_not_spec=str(exc)))
+            except Unsupported as box_exc:
+                out.append(Skipped(e.name, i, str(box_exc), e.kind))
         except RecursionError:
             out.append(Skipped(e.name, i, "the problem is too deeply nested", e.kind))
     return out
@@ -738,3 +748,194 @@ def describe_formula(f, names: dict | None = None) -> str:
 
 def iter_imported(items: Iterable) -> list:
     return [x for x in items if isinstance(x, Imported)]
+
+
+# ----------------------------------------------------------------- dL's box fragment
+
+@dataclass
+class BoxProblem:
+    """An entry outside the spec shape but inside dL's box fragment (prove/programs.py):
+    assignments, tests, choices, loops, ODEs, boxes nested in pre- and postconditions,
+    universal quantifiers.  ``problem`` is the programs.py formula; ``hints`` the loop(...) and
+    dC(...) formulas of its tactics."""
+
+    entry: str
+    index: int
+    kind: str
+    file: str | None
+    spec_name: str
+    problem: object
+    precondition: Boolean
+    dl_names: dict
+    loop_hints: tuple = ()
+    cut_hints: tuple = ()
+    notes: list = field(default_factory=list)
+    why_not_spec: str = ""
+
+    verdict = "unsupported"      # for `import`: no spec is written for it
+
+    @property
+    def reason(self) -> str:
+        return (f"no spec written ({self.why_not_spec}); check-kyx decides it by dL's "
+                f"box-fragment rules")
+
+
+def _ast_bound(node, out: set) -> set:
+    """The dL names an AST may change (assignments, ODEs) or bind (quantifiers)."""
+    if isinstance(node, (A.Assign, A.AssignAny)) and isinstance(node.target, A.Var):
+        out.add(dl_name(node.target.name, node.target.index))
+    elif isinstance(node, A.AtomicODE):
+        out.add(dl_name(node.var.name, node.var.index))
+    elif isinstance(node, (A.Forall, A.Exists)):
+        out.add(dl_name(node.var.name, node.var.index))
+    for v in getattr(node, "__dict__", {}).values():
+        for w in (v if isinstance(v, tuple) else (v,)):
+            if isinstance(w, (A.Program, A.Formula, A.AtomicODE, A.Annotation)):
+                _ast_bound(w, out)
+    return out
+
+
+@dataclass
+class _DLReader:
+    """dL formulas and programs of one entry -> prove/programs.py objects."""
+
+    tr: _Translator
+    progs: dict
+
+    def formula(self, f, what="problem"):
+        from ..prove import programs as P
+        if isinstance(f, A.Box):
+            prog = A.expand_if(_expand_programs(f.program, self.progs))
+            return P.Box(self.program(prog), self.formula(f.body, what))
+        if isinstance(f, A.Diamond):
+            raise Unsupported("liveness (a diamond <a>P) is not supported; only safety [a]P")
+        if isinstance(f, A.BinaryFormula) and _has_modality(f):
+            a, b = self.formula(f.left, what), self.formula(f.right, what)
+            if f.op == "<->":
+                raise Unsupported("an equivalence of modal formulas is not supported")
+            return P.Connective(f.op, (a, b))
+        if isinstance(f, A.Forall):
+            x = self.tr.table.get(dl_name(f.var.name, f.var.index))
+            return P.Forall(x, self.formula(f.body, what))
+        if isinstance(f, A.Not) and _has_modality(f):
+            raise Unsupported("a negated modality is not supported")
+        if isinstance(f, A.Exists):
+            raise Unsupported("an existential quantifier is not supported")
+        return self.tr.formula(f, what, polynomial=False)
+
+    def program(self, p):
+        from ..prove import programs as P
+        if isinstance(p, A.Seq):
+            return P.Seq(tuple(self.program(q) for q in _flatten(p, A.Seq)))
+        if isinstance(p, A.Choice):
+            return P.Choice(tuple(self.program(q) for q in _flatten(p, A.Choice)))
+        if isinstance(p, A.Assign) or isinstance(p, A.AssignAny):
+            if not isinstance(p.target, A.Var):
+                raise Unsupported("a differential assignment x' := e is not supported")
+            x = self.tr.table.get(dl_name(p.target.name, p.target.index))
+            if isinstance(p, A.AssignAny):
+                return P.AssignAny(x)
+            return P.Assign(x, self.tr.term(p.term, f"assignment to {x.name}"))
+        if isinstance(p, A.Test):
+            return P.Test(self.formula(p.formula, "test"))
+        if isinstance(p, A.Loop):
+            invs = ()
+            if p.annotation is not None and p.annotation.kind == "invariant":
+                invs = (sympy.And(*[self.tr.formula(c, "loop @invariant", polynomial=False)
+                                    for c in p.annotation.formulas]),)
+            return P.Loop(self.program(p.body), invs)
+        if isinstance(p, A.ODESystem):
+            return self.ode(p)
+        reason = _no_discrete(p) if isinstance(p, (A.Dual, A.ProgramHole)) else None
+        raise Unsupported(reason or f"{type(p).__name__} is not supported")
+
+    def ode(self, p: A.ODESystem):
+        from ..prove import programs as P
+        fld = []
+        for atom in p.odes:
+            if isinstance(atom, A.DiffProgramConst):
+                raise Unsupported(f"differential program constant {atom.name}")
+            if not isinstance(atom, A.AtomicODE):
+                raise Unsupported("exercise blank in an ODE")
+            x = self.tr.table.get(dl_name(atom.var.name, atom.var.index))
+            if x in dict(fld):
+                raise Unsupported(f"two equations for {x.name}'")
+            fld.append((x, sympy.expand(self.tr.term(atom.rhs, f"right-hand side of {x.name}'"))))
+        cuts = ()
+        if p.annotation is not None and p.annotation.kind == "invariant":
+            cuts = tuple(self.tr.formula(c, "ODE @invariant", polynomial=False)
+                         for c in p.annotation.formulas)
+        return P.Evolve(tuple(fld), self.tr.formula(p.domain, "ODE domain", polynomial=False),
+                        cuts)
+
+
+def _has_modality(f) -> bool:
+    if isinstance(f, (A.Box, A.Diamond)):
+        return True
+    if isinstance(f, (A.Forall, A.Exists)):
+        return True
+    return any(_has_modality(v) for v in getattr(f, "__dict__", {}).values()
+               if isinstance(v, A.Formula))
+
+
+def _known_signs(pre, bound: set) -> dict:
+    """Symbol -> sign for the conjuncts ``s > 0``, ``s < 0`` (either way round) of ``pre``
+    over symbols no program changes."""
+    signs = {}
+    for a in _conjuncts(pre):
+        if not isinstance(a, (sympy.StrictGreaterThan, sympy.StrictLessThan)):
+            continue
+        lhs, rhs = a.lhs, a.rhs
+        big, small = (lhs, rhs) if isinstance(a, sympy.StrictGreaterThan) else (rhs, lhs)
+        if big.is_Symbol and small.is_number and small >= 0 and big.name not in bound:
+            signs[big] = 1
+        elif small.is_Symbol and big.is_number and big <= 0 and small.name not in bound:
+            signs[small] = -1
+    return signs
+
+
+def _top_precondition(problem) -> Boolean:
+    """The first-order antecedents of the problem's top ``->`` chain, conjoined."""
+    from ..prove import programs as P
+    parts = []
+    f = problem
+    while True:
+        if isinstance(f, P.Connective) and f.op == "->":
+            if P.is_first_order(f.args[0]):
+                parts.append(f.args[0])
+            f = f.args[1]
+        elif isinstance(f, P.Forall):
+            f = f.body
+        elif P.is_first_order(f) and isinstance(f, sympy.Implies):
+            parts.append(f.args[0])
+            f = f.args[1]
+        else:
+            return sympy.And(*parts)
+
+
+def convert_box_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
+                      shared: A.Definitions | None = None, used_names: set | None = None,
+                      why_not_spec: str = "") -> BoxProblem:
+    """One parsed entry -> :class:`BoxProblem`; raises :class:`Unsupported` with the reason."""
+    from ..prove.programs import map_formulas
+    from ..kyx.to_sympy import clear_denominators
+    blocks = _definition_blocks(entry, shared)
+    tr = _Translator(_symbol_table(entry, blocks), definitions_table(shared, entry.definitions))
+    problem = _DLReader(tr, _program_definitions(blocks)).formula(entry.problem)
+    bound = _ast_bound(entry.problem, set())
+    pre = _top_precondition(problem)
+    signs = _known_signs(pre, {tr.table[n].name for n in bound if n in tr.table})
+    problem = map_formulas(problem, lambda f: clear_denominators(f, signs))
+    pre = _top_precondition(problem)
+    used_interpreted = sorted(_interpreted_names(blocks) & set(tr.table))
+    if used_interpreted:
+        raise Unsupported(f"function {used_interpreted[0]} is defined implicitly or by an "
+                          f"interpretation << ... >> (not polynomial arithmetic)")
+    tactic_loop, tactic_cuts, _ = _tactic_formulas(entry, tr)
+    tactic_loop = [clear_denominators(f, signs) for f in tactic_loop]
+    tactic_cuts = [clear_denominators(f, signs) for f in tactic_cuts]
+    return BoxProblem(entry=entry.name, index=index, kind=entry.kind, file=file,
+                      spec_name=spec_identifier(entry.name, used_names), problem=problem,
+                      precondition=pre, dl_names={v: k for k, v in tr.table.items()},
+                      loop_hints=tuple(tactic_loop), cut_hints=tuple(tactic_cuts),
+                      why_not_spec=why_not_spec)

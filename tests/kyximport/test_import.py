@@ -57,9 +57,9 @@ ProgramVariables Real x; End.
 Problem x > 0 -> [{x' = x^x}] x > 0 End.
 End.
 
-ArchiveEntry "Unsupported: discrete assignment"
+ArchiveEntry "Unsupported: liveness"
 ProgramVariables Real x; End.
-Problem x >= 0 -> [{x := x + 1; {x' = 1}}*] x >= 1 End.
+Problem x >= 0 -> <{x := x + 1; {x' = 1}}*> x >= 1 End.
 End.
 """
 
@@ -154,7 +154,7 @@ def test_convert_shapes_and_reasons():
     assert kinds["Proved: rotation keeps the circle"] == "Imported"
     skipped = {it.entry: it.reason for it in items if isinstance(it, Skipped)}
     assert "not polynomial" in skipped["Unsupported: non-polynomial"]
-    assert "discrete assignments" in skipped["Unsupported: discrete assignment"]
+    assert "diamond" in skipped["Unsupported: liveness"]
 
 
 def test_spec_yaml_loads_and_says_the_same():
@@ -288,7 +288,7 @@ def test_not_inductive_annotation_is_not_proved_with_premise_and_state(archive_o
 def test_unsupported_entries_keep_their_reason(archive_outcomes):
     _, out = archive_outcomes
     assert out["Unsupported: non-polynomial"].verdict == "unsupported"
-    assert "discrete" in out["Unsupported: discrete assignment"].reason
+    assert "diamond" in out["Unsupported: liveness"].reason
 
 
 def test_loop_guesses_and_lzz():
@@ -408,7 +408,7 @@ def test_check_kyx_exit_codes_and_json(tmp_path):
 def test_check_kyx_strict_and_bad_input(tmp_path):
     text = ARCHIVE.split("ArchiveEntry \"False")[0]          # one entry, proved
     path = write(tmp_path, text + '\nArchiveEntry "u"\nProgramVariables Real x; End.\n'
-                 'Problem x >= 0 -> [x := 1;] x >= 0 End.\nEnd.\n')
+                 'Problem x >= 0 -> <x := 1;> x >= 0 End.\nEnd.\n')
     assert run("check-kyx", str(path), "-j", "2").exit_code == 0
     assert run("check-kyx", str(path), "-j", "2", "--strict").exit_code == 1
     r = run("check-kyx", str(tmp_path / "missing.kyx"))
@@ -426,7 +426,7 @@ def test_check_kyx_strict_and_bad_input(tmp_path):
     assert r.exit_code == 1 and "ERROR" in r.output, r.output
     # nothing in the supported shape: nothing was checked, so it fails
     r = run("check-kyx", str(write(tmp_path, 'ArchiveEntry "u"\nProgramVariables Real x; End.\n'
-                                   'Problem x >= 0 -> [x := 1;] x >= 0 End.\nEnd.\n', "u.kyx")))
+                                   'Problem x >= 0 -> <x := 1;> x >= 0 End.\nEnd.\n', "u.kyx")))
     assert r.exit_code == 1 and "0 proved" in r.output and "1 unsupported" in r.output
 
 
@@ -438,7 +438,7 @@ def test_import_writes_specs_that_check(tmp_path):
     files = sorted(p.name for p in out.glob("*.yaml"))
     assert "proved_rotation_keeps_the_circle.yaml" in files
     assert "loop_of_guarded_odes.yaml" in files
-    assert "skipped" in r.output and "Unsupported: discrete assignment: " in r.output
+    assert "skipped" in r.output and "Unsupported: liveness: " in r.output
     assert "the problem is false" in r.output            # a guess entry that is refuted
     assert not list(out.glob(".*.tmp"))
     # the imported spec proves locally with skverify check

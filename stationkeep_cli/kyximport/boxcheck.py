@@ -1,0 +1,160 @@
+"""Verdicts for entries of dL's box fragment (convert.BoxProblem): the proof and refutation
+plans of prove/programs.py, their questions run as worker tasks (runner.py).
+
+* ``proved`` -- every premise of the proof is proved (``reason``: the rule of each loop/ODE);
+* ``false`` -- a run of the discrete steps alone (loops at most once, ODEs of duration 0)
+  violates the postcondition: a counterexample re-checked exactly by the backends;
+* ``not_proved`` -- some premise failed (never "false": the premise belongs to one method);
+* ``unknown`` -- some premise was not decided (a time limit).
+
+:func:`invariant_candidates` is the one place where candidates for a loop or an ODE invariant
+are produced (annotations, tactic hints, then guesses).
+"""
+from __future__ import annotations
+
+import sympy
+
+from ..backends.base import Result, Verdict, format_value
+from ..obligation import Obligation, Provenance
+from ..prove.programs import (Candidate, CandidateRequest, InvarianceAnswer,
+                              InvarianceQuestion, proof_plan, refutation_plan)
+from ..spec.formula import to_infix
+from .convert import BoxProblem
+from .runner import Task, TaskFailed, parallel
+
+__all__ = ["invariant_candidates", "plan_box_entry", "INVARIANCE_BUDGET"]
+
+INVARIANCE_BUDGET = 4      # as check.py: one invariance search may use this many x timeout
+
+
+def invariant_candidates(req: CandidateRequest, problem: BoxProblem,
+                         hints: bool = True) -> list:
+    """The invariants to try for a loop (``req.kind == "loop"``) or an ODE, in order: the
+    annotations (given), the tactics' loop(...)/dC(...) formulas (given, unless ``hints`` is
+    off), for an ODE the invariant of the loop around it, then the guesses (the goal after
+    it, the precondition, both)."""
+    out: list = []
+
+    def add(source, formula, given=True):
+        if formula is None or formula is sympy.true:
+            return
+        if any(c.formula == formula for c in out):
+            return
+        out.append(Candidate(source, formula, given))
+
+    goal, pre = req.goal, req.precondition
+    if req.kind == "loop":
+        for j in req.node.invariants:
+            add("@invariant on the loop", j)
+        if hints:
+            for j in problem.loop_hints:
+                add("loop(...) in the tactic", j)
+        add("the postcondition (guess)", goal, False)
+        if pre is not sympy.true:
+            add("the precondition (guess)", pre, False)
+            if goal is not None:
+                add("precondition & postcondition (guess)", sympy.And(pre, goal), False)
+        return out
+    then = [goal] if goal is not None else []
+    if req.node.cuts:
+        add("@invariant on the ODE (differential cuts in order, then the goal)",
+            sympy.And(*req.node.cuts, *then))
+    if hints and problem.cut_hints:
+        add("dC/diffInvariant in the tactic (cuts in order, then the goal)",
+            sympy.And(*problem.cut_hints, *then))
+    if req.loop_invariants:
+        add("the invariant of the loop around the ODE", req.loop_invariants[0])
+    add("the goal after the ODE (guess)", goal, False)
+    if req.node.domain is not sympy.true and goal is not None:
+        add("the domain & the goal (guess)", sympy.And(req.node.domain, goal), False)
+    if pre is not sympy.true:
+        add("the precondition (guess)", pre, False)
+    return out
+
+
+def _as_tasks(plan, backend: str, timeout: float):
+    """Sub-plan: ``plan``'s questions (obligations, invariance questions) as worker tasks."""
+    try:
+        batch = next(plan)
+        while True:
+            tasks = [_task(q, backend, timeout) for q in batch]
+            values = yield tasks
+            batch = plan.send([_answer(q, v) for q, v in zip(batch, values)])
+    except StopIteration as stop:
+        return stop.value
+
+
+def _task(q, backend: str, timeout: float) -> Task:
+    if isinstance(q, Obligation):
+        return Task("stationkeep_cli.kyximport.tasks:check", (q, backend, timeout), timeout,
+                    label=q.id)
+    return Task("stationkeep_cli.kyximport.tasks:invariance",
+                (q.ode, q.inv, q.prefix, q.provenance, backend, timeout,
+                 INVARIANCE_BUDGET * timeout),
+                (INVARIANCE_BUDGET + 1) * timeout, label=q.prefix)
+
+
+def _answer(q, v):
+    if isinstance(q, InvarianceQuestion):
+        if isinstance(v, TaskFailed):
+            return InvarianceAnswer(False, reason=f"invariance search: {v.kind}",
+                                    unknown=v.kind == "timeout")
+        if v["proved"]:
+            return InvarianceAnswer(True, rule=v["rule"])
+        if v["left_at"] is not None:
+            return InvarianceAnswer(False, reason="not invariant (LZZ, exact)")
+        tried = "; ".join(f"{rule}: {(reason or '').strip().splitlines()[-1] if reason else verdict}"
+                          for rule, _, verdict, reason, _ in v["failures"][:4])
+        return InvarianceAnswer(False, reason=f"not shown invariant ({tried or 'no rule'})",
+                                unknown=v["unknown"])
+    if isinstance(v, Result):
+        return v
+    if isinstance(v, TaskFailed):
+        why = "time limit exceeded: worker killed" if v.kind == "timeout" else "task failed"
+        return Result(q.id, "-", Verdict.UNKNOWN if v.kind == "timeout" else Verdict.ERROR,
+                      None, why)
+    return Result(q.id, "-", Verdict.ERROR, None, f"unexpected task value {v!r}")
+
+
+def plan_box_entry(problem: BoxProblem, *, backend: str = "z3", timeout: float = 10.0,
+                   hints: bool = True):
+    """The plan (see runner.py) that decides one box-fragment entry; returns the fields of its
+    check.Outcome (verdict, reason, ...)."""
+    Outcome = dict      # noqa: N806 - the fields, made an Outcome by check.py
+    names = {s: n for s, n in problem.dl_names.items()}
+    text = lambda f: to_infix(f, names)   # noqa: E731
+    prov = Provenance("kyx", lemma=problem.spec_name)
+    base = dict(entry=problem.entry, index=problem.index, spec_name=problem.spec_name,
+                kind=problem.kind)
+    proof = proof_plan(problem.problem, name=problem.spec_name,
+                       candidates=lambda req: invariant_candidates(req, problem, hints),
+                       precondition=problem.precondition, provenance=prov, text=text)
+    refute = refutation_plan(problem.problem, name=problem.spec_name, provenance=prov, text=text)
+    proved, refuted = yield from parallel([_as_tasks(proof, backend, timeout),
+                                           _as_tasks(refute, backend, timeout)])
+    backend_text = backend
+    if refuted is not None and proved.proved:
+        return Outcome(verdict="error", reason="internal: proved and refuted: "
+                       + refuted.obligation.id, **base)
+    if refuted is not None:
+        cex = {_dl(str(k), problem): format_value(v)
+               for k, v in refuted.result.counterexample.items()}
+        return Outcome(verdict="false", reason="a run of the discrete steps alone (loops at most "
+                       "once, ODEs of duration 0) violates the postcondition",
+                       counterexample=cex, time="0", premise=refuted.obligation.id,
+                       backend=backend_text, **base)
+    if proved.proved:
+        return Outcome(verdict="proved", reason="; ".join(proved.rules) or "dL's axioms and QE",
+                       backend=backend_text, **base)
+    verdict = "unknown" if proved.unknown else "not_proved"
+    detail = "; ".join(proved.failures[:4])
+    return Outcome(verdict=verdict, reason=f"not proved: {detail}", backend=backend_text,
+                   **base)
+
+
+def _dl(name: str, problem: BoxProblem) -> str:
+    """A counterexample's variable name in the archive's spelling (fresh copies keep their
+    ``__k`` suffix: the value after k steps)."""
+    by_name = {s.name: n for s, n in problem.dl_names.items()}
+    base, sep, k = name.partition("__")
+    return by_name.get(base, base) + (sep + k if sep else "")
