@@ -18,7 +18,9 @@ worker and re-raises at once.  Inside a worker, for one obligation:
    small integers, halves, thirds, ... -- and at points on the equations of the hypothesis where
    one variable can be solved for (linear: rational; quadratic: a square root); any hit is
    re-checked exactly (``falsifies``) against the whole obligation;
-5. **the race**: the chosen backends decide each remaining part in parallel, each in a contained
+5. **the race**: z3 first has a head start of ``HEAD_START_S`` alone, in the worker itself
+   (``_head_start``: most parts are decided by z3 in milliseconds, less than a fork costs);
+   then the chosen backends decide each remaining part in parallel, each in a contained
    child process of the worker (``procs``): the first proof or the first exactly re-checked
    counterexample wins and the others are killed (``auto``; QEPCAD B joins only when the formula
    is small enough for cylindrical algebraic decomposition, ``qepcad_suits``).  With ``all``
@@ -230,6 +232,9 @@ class _NotRational(Exception):
 
 def _compile(p, syms):
     """p (polynomial, rational coefficients) -> [(coefficient, exponents)]."""
+    quick = _quick_terms(p, {s: i for i, s in enumerate(syms)})
+    if quick is not None:
+        return quick
     try:
         poly = sympy.Poly(p, *syms)
     except (sympy.PolynomialError, sympy.GeneratorsNeeded, ValueError, TypeError):
@@ -237,6 +242,30 @@ def _compile(p, syms):
     if poly.domain not in (sympy.ZZ, sympy.QQ):
         raise _NotRational
     return [(Fraction(int(c.p), int(c.q)), m) for m, c in poly.terms()]
+
+
+def _quick_terms(p, index: dict):
+    """The term list of an expanded polynomial read off its sympy tree (sums of rational
+    multiples of products of powers of the symbols), without building a ``Poly``; None when
+    ``p`` has another shape (then ``Poly`` decides).  Equal monomials are merged."""
+    out: dict = {}
+    zero = (0,) * len(index)
+    for term in sympy.Add.make_args(p):
+        c, rest = term.as_coeff_Mul()
+        if not c.is_Rational:
+            return None
+        e = list(zero)
+        for factor in sympy.Mul.make_args(rest):
+            if factor is sympy.S.One:
+                continue
+            base, k = factor.as_base_exp()
+            i = index.get(base)
+            if i is None or not k.is_Integer or k < 1:
+                return None
+            e[i] += int(k)
+        m = tuple(e)
+        out[m] = out.get(m, Fraction(0)) + Fraction(int(c.p), int(c.q))
+    return [(c, m) for m, c in out.items() if c != 0]
 
 
 def _peval(terms, point) -> Fraction:
@@ -294,27 +323,29 @@ def _solvers(equations, syms):
     out = []
     used: set = set()
     for p in equations:
+        try:
+            terms = _compile(p, syms)
+        except _NotRational:
+            continue
         best = None
-        for i, s in enumerate(syms):
-            if i in used or s not in p.free_symbols:
-                continue
-            try:
-                d = sympy.degree(p, s)
-            except sympy.PolynomialError:
-                continue
-            if d in (1, 2) and (best is None or d < best[1]):
+        for i in range(len(syms)):
+            d = max((m[i] for _, m in terms), default=0)
+            if i not in used and d in (1, 2) and (best is None or d < best[1]):
                 best = (i, d)
         if best is None:
             continue
         i, d = best
-        coeffs = sympy.Poly(p, syms[i]).all_coeffs()[::-1]      # c0, c1[, c2]
-        try:
-            compiled = [_compile(c, syms) for c in coeffs]
-        except _NotRational:
-            continue
+        compiled = [[(c, m[:i] + (0,) + m[i + 1:]) for c, m in terms if m[i] == k]
+                    for k in range(d + 1)]                          # c0, c1[, c2]
         used.add(i)
-        out.append((i, compiled, list(coeffs)))
+        out.append((i, compiled, [_term_expr(t, syms) for t in compiled]))
     return out
+
+
+def _term_expr(terms, syms):
+    """A compiled term list as a sympy polynomial expression."""
+    return sympy.Add(*[sympy.Rational(c.numerator, c.denominator) *
+                       sympy.Mul(*[s ** k for s, k in zip(syms, m) if k]) for c, m in terms])
 
 
 def _isqrt_fraction(q: Fraction):
@@ -486,9 +517,11 @@ def qepcad_suits(f) -> bool:
     deg = 0
     for a in f.atoms(_REL):
         p = sympy.expand(a.lhs - a.rhs)
+        gens = sorted(p.free_symbols, key=lambda s: s.name)
+        terms = _quick_terms(p, {s: i for i, s in enumerate(gens)})
         try:
-            deg = max(deg, sympy.Poly(p, *sorted(p.free_symbols, key=lambda s: s.name))
-                      .total_degree() if p.free_symbols else 0)
+            deg = max(deg, max((sum(m) for _, m in terms), default=0) if terms is not None
+                      else sympy.Poly(p, *gens).total_degree() if gens else 0)
         except sympy.PolynomialError:
             return False
     limits = {0: 10 ** 6, 1: 200, 2: 60, 3: 24, 4: 10, 5: 4, 6: 3, 7: 2}
@@ -660,6 +693,28 @@ def _race(ob: Obligation, names: list, everyone: bool, deadline: float,
     finally:
         for child in children:
             child.kill()
+
+
+def _head_start(ob: Obligation, racers: list, choice: str, deadline: float):
+    """z3 alone first, in this worker (no child process: most obligations are decided by z3 in
+    milliseconds, and a fork costs more than that): for ``HEAD_START_S`` with ``auto``, for the
+    whole time with ``z3`` alone.  -> [its result] when it decides (a counterexample re-checked
+    exactly, by ``Backend.check``), else None (the race follows, z3 in it again).  z3 starts no
+    process; should it overrun its own time limit, the parent kills this worker at the
+    deadline."""
+    if choice not in ("auto", "z3") or racers[:1] != ["z3"]:
+        return None
+    left = deadline - time.monotonic()
+    budget = min(HEAD_START_S, left) if choice == "auto" else left
+    if budget <= 0.01:
+        return None
+    try:
+        r = _run_backend("z3", ob, budget)
+    except Exception:  # noqa: BLE001 - z3 failed here: the race decides (z3 in a child again)
+        return None
+    if r.verdict in (Verdict.PROVED, Verdict.REFUTED) or choice == "z3":
+        return [r]
+    return None
 
 
 def _part_ob(ob_id: str, f, kind: str) -> Obligation:
@@ -844,8 +899,9 @@ def _race_parts(task: _Task, keyed: list, part_results: list):
             part_results.append(Result(ob.id, "+".join(racers), Verdict.UNKNOWN, None,
                                        "time limit"))
             break
-        results = _race(pob, racers, choice == "all", task.deadline,
-                        HEAD_START_S if choice == "auto" else 0.0)
+        results = _head_start(pob, racers, choice, task.deadline)
+        if results is None:
+            results = _race(pob, racers, choice == "all", task.deadline)
         r = combine(pob, results)
         if r.verdict is Verdict.REFUTED:
             full = _fill(ob, dict(r.counterexample or {}))
