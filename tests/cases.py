@@ -276,3 +276,70 @@ SPEC_CASES = [
                   "solution x = 1/(1 - t) ends at t = 1 with y = 1: the existence of solutions "
                   "cannot be discharged, so the lemma stays conditional"),
 ]
+
+
+# -- specs whose coherence does not transfer to the original system (issue 15 section 2) --------
+# The default spec with a coherence that no original state satisfies: g^2 + h^2 is a first
+# integral, so every coherence obligation holds for the radius 2, and the safety claim below is
+# "proved" about the polynomial model -- a proof that cos(phi)^2 + sin(phi)^2 >= 3.  The
+# abstraction links give g^2 + h^2 = 1: the claim must not be reported proved.
+def _circle4() -> str:
+    from spectext import default_text, mutate
+    text = mutate(default_text(), "coherence: g^2 + h^2 = 1 & e*d = 1 & d > 0",
+                  "coherence: g^2 + h^2 = 4 & e*d = 1 & d > 0")
+    text = mutate(text, "safety:\n", "safety:\n  big:\n    init: \"true\"\n"
+                  "    invariant: g^2 + h^2 >= 3\n    post: g^2 + h^2 >= 3\n")
+    start, end = text.index("reachability:"), text.index("# Optional: the plant")
+    return text[:start] + text[end:]
+
+
+CIRCLE4 = _circle4()
+
+TRANSFER_CASES = [
+    SpecCase("circle-radius-2", CIRCLE4, "safety/big",
+             note="g = cos(phi), h = sin(phi) gives g^2 + h^2 = 1: coherence's g^2 + h^2 = 4 "
+                  "contradicts it, no original state exists, the claim is vacuous"),
+]
+
+
+# -- invariant generation (prove/invgen.py, issue 14): init -> [x' = f & Q] post -------------------
+# ``valid``: the truth of the problem; a false one must never be closed by the generator.
+# ``found``: a true one the generator is expected to close (with ``expect`` among its parts).
+@dataclass(frozen=True)
+class GenerationCase:
+    name: str
+    field: dict                 # variable name -> right-hand side (infix)
+    init: str
+    post: str
+    valid: bool
+    domain: str = "true"
+    found: bool = True
+    expect: str = ""
+    note: str = ""
+
+    def parsed(self):
+        field = {SYMBOLS[k]: parse_term(v, CTX) for k, v in self.field.items()}
+        return (field, parse_formula(self.domain, CTX), parse_formula(self.init, CTX),
+                parse_formula(self.post, CTX))
+
+
+GENERATION_CASES = [
+    GenerationCase("rotation-first-integral", {"x": "-y", "y": "x"}, "x = 1 & y = 0", "x <= 1",
+                   True, expect="x^2 + y^2 <= 1",
+                   note="post is not inductive; the level set of x^2 + y^2 through init is"),
+    GenerationCase("lotka-volterra-darboux", {"x": "x*(1 - y)", "y": "y*(x - 1)"},
+                   "x = 1 & y = 2", "x > 0", True, note="post itself, by Darboux"),
+    GenerationCase("stable-linear-lyapunov", {"x": "-x + y", "y": "-x - 2*y"}, "x = 1 & y = 0",
+                   "x <= 2", True, note="a level set of the Lyapunov quadratic (or Darboux)"),
+    GenerationCase("cut-chain", {"x": "y", "y": "1"}, "x = 0 & y = 0", "x >= 0", True,
+                   note="x >= 0 only after y >= 0 is cut in"),
+    GenerationCase("rotation-leaves-strip", {"x": "-y", "y": "x"}, "x = 1 & y = 0", "y <= 1/2",
+                   False, note="the circle through (1, 0) reaches y = 1"),
+    GenerationCase("rotation-boundary", {"x": "-y", "y": "x"}, "x = 1 & y = 0", "x^2 + y^2 < 1",
+                   False, note="init itself violates post (on the circle)"),
+    GenerationCase("blowup", {"x": "x^2"}, "x = 1", "x <= 10", False,
+                   note="x = 1/(1 - t) passes 10 before t = 1"),
+    GenerationCase("drift", {"x": "1"}, "x = 0", "x <= 5", False, note="x = t"),
+    GenerationCase("damped-irrational", {"x": "y", "y": "-x"}, "x^2 = 2 & y = 0", "x <= 1",
+                   False, note="init is x = sqrt(2) or -sqrt(2): the first violates post"),
+]

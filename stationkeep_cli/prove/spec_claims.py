@@ -25,10 +25,12 @@ from ..obligation import Obligation, Provenance, implication
 from ..obligations.coherence import abstraction_obligations
 from ..obligations.flows import equations, mode_flow
 from ..obligations.safety import safety_premises, safety_theorem, transfer_note
+from ..obligations.transfer import derived_relations
 from ..spec.formula import to_infix
 from .claims import ClaimResult, ClaimVerdict, fixed_attempts
 from .invariance import MAX_DEGREE, ODE, Attempt, degree_bound, invariance_plan
 from .plans import parallel
+from .transfer import coherence_transfer, links_verdict, transferred_safety
 
 __all__ = ["model_plan", "claim_ids", "select", "interrupted_claims", "REFUTATION_SECONDS"]
 
@@ -79,9 +81,11 @@ def _modes_text(proofs: dict) -> str:
 
 def abstraction_plan(model: HybridModel) -> Generator:
     obs = abstraction_obligations(model)
-    results = yield obs
+    results, (klass, transfer) = yield from parallel(
+        [_batch(obs), coherence_transfer(model, derived_relations(model))])
     attempts = fixed_attempts(obs, results, "abstraction")
-    verdict, why = _fixed_verdict(attempts)
+    verdict, why = links_verdict(model, *_fixed_verdict(attempts), klass)
+    attempts += transfer
     links = ", ".join(f"{v.name} = {to_infix(v.abstracts)}" for v in model.variables
                       if v.abstracts is not None)
     # a failed link equation is a coherent state where v's right-hand side is not the
@@ -364,7 +368,7 @@ def model_plan(model: HybridModel, only: tuple = ()) -> Generator:
     present = tuple(n for n in ("coherence", "abstraction") if n in names)
     for p in model.safety.values():
         if f"safety/{p.name}" in need:
-            plans.append(safety_plan(model, p, present))
+            plans.append(transferred_safety(model, p, safety_plan(model, p, present)))
             names.append(f"safety/{p.name}")
     covered = [o for o in reach_obs if any(t.covers(o.id) for t in theorems)]
     if covered:
