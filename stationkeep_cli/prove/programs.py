@@ -59,7 +59,7 @@ from .plans import parallel
 __all__ = ["Assign", "AssignAny", "Test", "Seq", "Choice", "Loop", "Evolve", "Box",
            "Connective", "Forall", "InvarianceQuestion", "InvarianceAnswer", "ProofOutcome",
            "Refutation", "bound_variables", "discrete_wp", "is_first_order", "map_formulas", "proof_plan",
-           "refutation_plan", "Candidate", "CandidateRequest"]
+           "refutation_plan", "Candidate", "CandidateRequest", "drive_program"]
 
 MAX_QUESTIONS = 400        # premises one proof may ask; beyond that the rest are unknown
 
@@ -595,7 +595,8 @@ class _Refuter(_Prover):
                                          "no run of the discrete steps alone violates the "
                                          "postcondition"), kind="refutation")
             (r,) = yield [ob]
-            if r.verdict is Verdict.REFUTED and r.counterexample:
+            if r.verdict is Verdict.REFUTED and (r.counterexample
+                                                 or not ob.formula.free_symbols):
                 return Refutation(ob, r)
             return None
         if isinstance(f, Box):
@@ -658,3 +659,26 @@ def refutation_plan(problem, *, name: str, provenance: Provenance | None = None,
     return _Refuter(name, lambda req: [], sympy.true, prov, text, deadline).counterexample(
         _State(), problem, _Where(""))
 
+
+
+def drive_program(plan: Generator, decider):
+    """Run a proof or refutation plan to its end in this process: obligations go to
+    ``decider.decide``, invariance questions to prove/invariance.py's search over the same
+    decider (check-kyx runs them as worker tasks instead, kyximport/boxcheck.py)."""
+    from .invariance import invariance_plan
+    from .plans import drive
+    try:
+        batch = next(plan)
+        while True:
+            answers = []
+            for q in batch:
+                if isinstance(q, InvarianceQuestion):
+                    out = drive(invariance_plan(q.ode, q.inv, prefix=q.prefix,
+                                                provenance=q.provenance), decider)
+                    answers.append(InvarianceAnswer(out.proved, out.rule, out.failure_text(),
+                                                    out.unknown))
+                else:
+                    answers.append(decider.decide([q])[0])
+            batch = plan.send(answers)
+    except StopIteration as stop:
+        return stop.value

@@ -1,0 +1,126 @@
+"""check-kyx on dL's box fragment (convert.BoxProblem, kyximport/boxcheck.py): assignments,
+tests, choices, loops with resets, nested boxes, quantifiers, divisions by a parameter of known
+sign; false entries come with a real counterexample, wrong invariants are not proved."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+import sympy
+
+from stationkeep_cli.kyximport.check import check_archive, check_imported
+from stationkeep_cli.kyximport.convert import BoxProblem, Skipped, convert_archive
+
+ARCHIVE = r"""
+ArchiveEntry "assign"
+ProgramVariables Real x; End.
+Problem x >= 0 -> [x := x + 1;] x >= 1 End.
+End.
+
+ArchiveEntry "false: assign"
+ProgramVariables Real x; End.
+Problem x >= 0 -> [x := x - 1;] x >= 0 End.
+End.
+
+ArchiveEntry "nested boxes and any value"
+ProgramVariables Real x, y; End.
+Problem x >= 0 -> [x := x + 1;][x := *; ?x >= 1; ++ y := x + 1;] x >= 1 End.
+End.
+
+ArchiveEntry "forall"
+ProgramVariables Real x, y; End.
+Problem \forall x (x >= 0 -> [y := x^2;] y >= 0) End.
+End.
+
+ArchiveEntry "loop induction through an assignment"
+Definitions Real A; End.
+ProgramVariables Real x, v, a; End.
+Problem v >= 0 & A > 0 -> [{ {a := A; ++ a := 0;} {x' = v, v' = a & v >= 0} }*@invariant(v >= 0)] v >= 0 End.
+End.
+
+ArchiveEntry "division by a positive parameter"
+Definitions Real B; End.
+ProgramVariables Real x, v; End.
+Problem v >= 0 & B > 0 & x + v^2/(2*B) <= 10 -> [{x' = v, v' = -B & v >= 0}] x <= 10 End.
+End.
+
+ArchiveEntry "wrong invariant"
+ProgramVariables Real x, v, a; End.
+Problem v >= 0 & x >= 0 -> [{ a := -1; {x' = v, v' = a} }*@invariant(x >= 0)] x >= 0 End.
+End.
+
+ArchiveEntry "false: a reset that gains energy"
+Definitions Real c; End.
+ProgramVariables Real x, v; End.
+Problem x = 0 & v = -1 & 0 <= c & c <= 2 -> [{ v := -c*v; }*] v^2 <= 1 End.
+End.
+
+ArchiveEntry "unsupported: equivalence of modal formulas"
+ProgramVariables Real x; End.
+Problem x >= 0 <-> [x := x;] x >= 0 End.
+End.
+"""
+
+
+@pytest.fixture(scope="module")
+def outcomes():
+    items = convert_archive(ARCHIVE, "b.kyx")
+    outs, interrupted = check_imported(items, jobs=2, timeout=10)
+    assert not interrupted
+    return items, {o.entry: o for o in outs}
+
+
+def test_conversion_reads_the_box_fragment(outcomes):
+    items, _ = outcomes
+    kinds = {it.entry: type(it).__name__ for it in items}
+    assert kinds["assign"] == "BoxProblem" and kinds["forall"] == "BoxProblem"
+    skipped = {it.entry: it.reason for it in items if isinstance(it, Skipped)}
+    assert "equivalence" in skipped["unsupported: equivalence of modal formulas"]
+    div = next(it for it in items if it.entry == "division by a positive parameter")
+    assert isinstance(div, BoxProblem)
+    # x + v^2/(2*B) <= 10 under B > 0 is multiplied out exactly
+    assert all(sympy.denom(sympy.together(a.lhs - a.rhs)) == 1
+               for a in div.precondition.atoms(sympy.core.relational.Relational))
+
+
+@pytest.mark.parametrize("entry", ["assign", "nested boxes and any value", "forall",
+                                   "loop induction through an assignment",
+                                   "division by a positive parameter"])
+def test_true_entries_are_proved(outcomes, entry):
+    _, out = outcomes
+    assert out[entry].verdict == "proved", out[entry].reason
+
+
+def test_false_entries_come_with_a_real_counterexample(outcomes):
+    _, out = outcomes
+    o = out["false: assign"]
+    assert o.verdict == "false" and o.counterexample is not None
+    x0 = sympy.Rational(o.counterexample["x"])
+    assert 0 <= x0 < 1
+    o = out["false: a reset that gains energy"]
+    assert o.verdict == "false"
+    c0 = sympy.Rational(o.counterexample["c"])
+    assert 1 < c0 <= 2                     # one bounce with c > 1: v^2 = c^2 > 1
+
+
+def test_a_wrong_invariant_is_not_proved_and_not_false(outcomes):
+    # (the claim is false, but only a run of positive duration shows it: no exact refutation)
+    _, out = outcomes
+    assert out["wrong invariant"].verdict in ("not_proved", "unknown")
+
+
+def _corpus() -> Path:
+    env = os.environ.get("SKVERIFY_KYX_CORPUS")
+    return Path(env) if env else Path(__file__).resolve().parents[3] / "shared" / "kyx" / "corpus"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["lics-bouncing-ball.kyx", "bouncing-ball-tout.kyx",
+                                  "bouncing-ball-notac.kyx"])
+def test_corpus_bouncing_balls_are_proved(name):
+    path = _corpus() / "modern" / name
+    if not path.exists():
+        pytest.skip(f"KeYmaera X corpus not found at {path} (set SKVERIFY_KYX_CORPUS)")
+    report = check_archive(path, jobs=2, timeout=10)
+    assert [o.verdict for o in report.outcomes] == ["proved"], report.outcomes[0].reason

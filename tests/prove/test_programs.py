@@ -1,0 +1,132 @@
+"""dL's box fragment (prove/programs.py): each weakest-precondition rule on a true and a false
+instance, nested boxes, ``x := *``, loop induction through an assignment, ODEs by invariant and
+by solution, and the refutation by the discrete steps alone (a real counterexample)."""
+from __future__ import annotations
+
+import pytest
+import sympy
+
+from stationkeep_cli.backends.base import Verdict
+from stationkeep_cli.prove.programs import (Assign, AssignAny, Box, Candidate, Choice,
+                                            Connective, Evolve, Forall, Loop, Seq,
+                                            bound_variables, discrete_wp, drive_program,
+                                            proof_plan, refutation_plan)
+from stationkeep_cli.prove.programs import Test as Check
+
+from .conftest import InProcessZ3
+
+x, y, v, g, c, h, H, t = sympy.symbols("x y v g c h H t", real=True)
+
+
+def guesses(req):
+    """The candidates of check-kyx without hints: annotations, the goal after the node."""
+    out = [Candidate("@invariant", j) for j in getattr(req.node, "invariants", ())]
+    if req.kind == "ode" and req.node.cuts:
+        out.append(Candidate("cuts", sympy.And(*req.node.cuts, *([req.goal] if req.goal is not None else []))))
+    if req.kind == "ode" and req.loop_invariants:
+        out.append(Candidate("loop", req.loop_invariants[0]))
+    if req.goal is not None:
+        out.append(Candidate("goal", req.goal, False))
+    return out
+
+
+def proved(problem) -> bool:
+    return drive_program(proof_plan(problem, name="t", candidates=guesses), InProcessZ3()).proved
+
+
+def refuted(problem):
+    return drive_program(refutation_plan(problem, name="t"), InProcessZ3())
+
+
+def imp(a, b):
+    return Connective("->", (a, b))
+
+
+# (name, problem, true?) -- each rule of the module docstring, true and false
+RULES = [
+    ("assign", imp(x >= 0, Box(Assign(x, x + 1), x >= 1)), True),
+    ("assign false", imp(x >= 0, Box(Assign(x, x - 1), x >= 0)), False),
+    ("test", Box(Check(x >= 2), x >= 1), True),
+    ("test false", Box(Check(x >= 0), x >= 1), False),
+    ("seq", imp(x >= 0, Box(Seq((Assign(y, x), Assign(x, x + y))), x >= y)), True),
+    ("seq false", imp(x >= 0, Box(Seq((Assign(y, x + 1), Assign(x, x + 1))), x > y)), False),
+    ("choice", imp(x >= 0, Box(Choice((Assign(x, x + 1), Assign(x, 2 * x))), x >= 0)), True),
+    ("choice false", imp(x >= 0, Box(Choice((Assign(x, x + 1), Assign(x, x - 1))), x >= 0)),
+     False),
+    ("nondeterministic", Box(Seq((AssignAny(x), Check(x >= 1))), x >= 1), True),
+    ("nondeterministic false", imp(x >= 1, Box(AssignAny(x), x >= 1)), False),
+    ("forall", Forall(x, imp(x >= 0, Box(Assign(y, x * x), y >= 0))), True),
+    ("forall false", Forall(x, Box(Assign(y, x), y >= 0)), False),
+    # the substitution must not capture: [y := x][x := y + 1] x > y  is  x + 1 > x
+    ("no capture", Box(Seq((Assign(y, x), Assign(x, y + 1))), x > y), True),
+    ("no capture false", Box(Seq((Assign(y, x), Assign(x, y - 1))), x > y), False),
+]
+
+
+@pytest.mark.parametrize("name,problem,true", RULES, ids=[r[0] for r in RULES])
+def test_each_rule_proves_true_and_refutes_false(name, problem, true):
+    assert proved(problem) is true
+    r = refuted(problem)
+    if true:
+        assert r is None
+    else:
+        assert r is not None and r.result.verdict is Verdict.REFUTED
+
+
+def test_nested_boxes_and_a_false_one_with_its_counterexample():
+    # x >= 0 -> [x := x + 1][x := x + 1 ++ y := x + 1] x >= 1  (Assignment 2 of the corpus)
+    nested = imp(x >= 0, Box(Assign(x, x + 1),
+                             Box(Choice((Assign(x, x + 1), Assign(y, x + 1))), x >= 1)))
+    assert proved(nested) and refuted(nested) is None
+    wrong = imp(x >= 0, Box(Assign(x, x + 1), Box(Assign(x, x - 2), x >= 0)))
+    assert not proved(wrong)
+    r = refuted(wrong)
+    assert r is not None
+    cex = {k: sympy.Rational(str(val)) for k, val in r.result.counterexample.items()}
+    assert 0 <= cex["x"] < 1          # any x in [0, 1) is a real counterexample
+
+
+def test_loop_induction_with_an_assignment_and_a_wrong_invariant():
+    body = Assign(x, x + 1)
+    good = imp(x >= 0, Box(Loop(body, (x >= 0,)), x >= 0))
+    assert proved(good)
+    # x >= 0 is true but x = 0 is not inductive: not proved, and not refuted either
+    wrong = imp(x >= 0, Box(Loop(body, (sympy.Eq(x, 0),)), x >= 0))
+    assert drive_program(proof_plan(wrong, name="t", candidates=lambda req: [
+        Candidate("@invariant", sympy.Eq(x, 0))]), InProcessZ3()).proved is False
+    assert refuted(wrong) is None
+    # a false loop: one iteration of x := x - 1 leaves x >= 0
+    down = imp(x >= 0, Box(Loop(Assign(x, x - 1), (x >= 0,)), x >= 0))
+    assert not proved(down) and refuted(down) is not None
+
+
+def test_odes_by_invariant_and_by_solution():
+    # x >= 0 -> [x := x + 1][{x' = 2}] x >= 1  (Assignment 4): solution or the goal as invariant
+    ode = imp(x >= 0, Box(Assign(x, x + 1), Box(Evolve(((x, sympy.Integer(2)),)), x >= 1)))
+    assert proved(ode)
+    fall = Evolve(((x, sympy.Integer(-1)),))
+    assert not proved(imp(x >= 0, Box(fall, x >= 0)))
+    # after the ODE a test and an assignment: the goal [?x >= 5; y := x] y >= 5 is first-order
+    then = Box(Seq((Evolve(((x, v), (v, sympy.Integer(1)))), Check(x >= 5), Assign(y, x))), y >= 5)
+    assert proved(then)
+
+
+def test_bouncing_ball_loop_with_reset():
+    ball = Evolve(((h, v), (v, -g)), h >= 0)
+    bounce = Choice((Seq((Check(sympy.Eq(h, 0)), Assign(v, -c * v))), Check(sympy.Ne(h, 0))))
+    inv = sympy.And(2 * g * h <= 2 * g * H - v ** 2, h >= 0)
+    pre = sympy.And(h >= 0, sympy.Eq(h, H), sympy.Eq(v, 0), g > 0, c >= 0, c <= 1)
+    problem = imp(pre, Box(Loop(Seq((ball, bounce)), (inv,)), sympy.And(h >= 0, h <= H)))
+    assert proved(problem) and refuted(problem) is None
+    # with c up to 2 the invariant is not inductive (the bounce gains energy): not proved
+    pre2 = sympy.And(h >= 0, sympy.Eq(h, H), sympy.Eq(v, 0), g > 0, c >= 0, c <= 2)
+    assert not proved(imp(pre2, Box(Loop(Seq((ball, bounce)), (inv,)), sympy.And(h >= 0, h <= H))))
+
+
+def test_discrete_wp_and_bound_variables():
+    prog = Seq((Assign(x, x + 1), Choice((Check(x >= 1), Assign(y, x)))))
+    wp = discrete_wp([prog], y >= 0)
+    assert sympy.simplify(wp.subs({x: 0, y: 0})) == sympy.true
+    assert sympy.simplify(wp.subs({x: -5, y: -1})) == sympy.false
+    assert discrete_wp([AssignAny(x)], x >= 0) is None
+    assert bound_variables(Seq((prog, Evolve(((v, g),))))) == {x, y, v}
