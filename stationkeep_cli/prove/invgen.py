@@ -68,6 +68,7 @@ class Conjunct:
     found_by: str
     stage: str
     proofs: Mapping
+    proof_pass: int = 0        # the pass that proved it: it may rest on every earlier pass
 
 
 @dataclass
@@ -100,7 +101,8 @@ class _Generation:
     """The state of one generation (see ``generation_plan``)."""
 
     def __init__(self, problem: Problem, degree: int, prefix: str, provenance: Provenance,
-                 deadline: float | None, stages: tuple, darboux_seconds: float):
+                 deadline: float | None, stages: tuple, darboux_seconds: float,
+                 given: tuple = ()):
         self.problem = problem
         self.degree = degree
         self.prefix = prefix
@@ -108,12 +110,14 @@ class _Generation:
         self.deadline = deadline
         self.stages = stages
         self.darboux_seconds = darboux_seconds
+        self.given = tuple(given)
         self.accepted: list = []
         self.pending: list = []
         self.seen: set = set()
         self.out = Generated((), False)
         self._darboux = None
         self.count = 0
+        self.passes = 0
 
     def late(self) -> bool:
         return self.deadline is not None and time.monotonic() > self.deadline
@@ -127,6 +131,8 @@ class _Generation:
 
     def guesses(self, stage: str) -> list:
         P = self.problem
+        if stage == "given":
+            return list(self.given)
         if stage == "atoms":
             return atom_guesses(P)
         if stage in ("integrals", "darboux") and self._darboux is None:
@@ -173,6 +179,7 @@ class _Generation:
         those proved.  Returns whether one was accepted."""
         cut = [c.formula for c in self.accepted]
         odes = self.problem.odes
+        self.passes += 1
         plans = []
         for g in self.pending:
             self.count += 1
@@ -187,7 +194,7 @@ class _Generation:
             proofs = [next((x for x in mine if x.proved), None) for mine in per_mode]
             if all(p is not None for p in proofs):
                 self.accepted.append(Conjunct(g.formula, g.found_by, g.stage, {
-                    (o.mode or "ode"): p.rule for o, p in zip(odes, proofs)}))
+                    (o.mode or "ode"): p.rule for o, p in zip(odes, proofs)}, self.passes))
                 self.out.attempts += [(a.obligation, a.result) for p in proofs
                                       for a in p.attempts if a.used]
             else:
@@ -209,25 +216,36 @@ class _Generation:
             any_new = True
         return any_new
 
-    def closes(self) -> Generator:
-        """Sub-plan: does the conjunction of the accepted conjuncts imply post?  Conjuncts that
-        the domains and the conjuncts before them imply in every mode (dW) are left out when
-        post follows without them (they add no state constraint inside the domains)."""
+    def post_holds(self, chosen: list) -> Generator:
+        """Sub-plan: does the conjunction of ``chosen`` imply post (decided)?"""
         P = self.problem
-        implied = [c for c in self.accepted if set(c.proofs.values()) == {"dW"}]
-        rest = [c for c in self.accepted if c not in implied]
-        for chosen in ([rest] if implied and rest else []) + [self.accepted]:
-            self.count += 1
-            inv = sympy.And(*[c.formula for c in chosen])
-            ob = self.ob(f"post{self.count}", implication(sympy.And(P.post_domain, inv), P.post),
-                         f"the generated invariant implies the postcondition {to_infix(P.post)}",
-                         "implication")
-            (r,) = yield [ob]
-            if r.verdict is Verdict.PROVED:
-                self.out.attempts.append((ob, r))
-                self.accepted = list(chosen)
-                return True
-        return False
+        self.count += 1
+        inv = sympy.And(*[c.formula for c in chosen])
+        ob = self.ob(f"post{self.count}", implication(sympy.And(P.post_domain, inv), P.post),
+                     f"the generated invariant implies the postcondition {to_infix(P.post)}",
+                     "implication")
+        (r,) = yield [ob]
+        return (ob, r) if r.verdict is Verdict.PROVED else None
+
+    def closes(self) -> Generator:
+        """Sub-plan: does the conjunction of the accepted conjuncts imply post?  If so, the
+        conjuncts that post does not need are left out, latest first -- only one that no kept
+        conjunct of a later pass may rest on (its proof had it in the domain)."""
+        proof = yield from self.post_holds(self.accepted)
+        if proof is None:
+            return False
+        kept = list(self.accepted)
+        for c in reversed(self.accepted):
+            if len(kept) == 1 or self.late() or \
+                    any(k.proof_pass > c.proof_pass for k in kept if k is not c):
+                continue
+            fewer = [k for k in kept if k is not c]
+            smaller = yield from self.post_holds(fewer)
+            if smaller is not None:
+                kept, proof = fewer, smaller
+        self.accepted = kept
+        self.out.attempts.append(proof)
+        return True
 
     def plan(self) -> Generator:
         t0 = time.monotonic()
@@ -268,13 +286,17 @@ class _Generation:
 
 def generation_plan(problem: Problem, *, degree: int = 3, prefix: str = "invgen",
                     provenance: Provenance | None = None, deadline: float | None = None,
-                    stages: tuple = STAGES, darboux_seconds: float = 20.0) -> Generator:
+                    stages: tuple = STAGES, darboux_seconds: float = 20.0,
+                    given: tuple = ()) -> Generator:
     """A plan (see ``plans``) that generates and proves an invariant for ``problem``; returns
     a :class:`Generated`.  ``deadline`` (time.monotonic()): no new stage or pass after it;
-    ``darboux_seconds``: the Darboux search's limit per mode."""
+    ``darboux_seconds``: the Darboux search's limit per mode; ``given``: Guesses tried first
+    (a stage "given": the conjuncts of an invariant that is not inductive as written, a
+    rounded numeric certificate), proved like every other candidate."""
     provenance = provenance or Provenance("invgen")
-    return _Generation(problem, degree, prefix, provenance, deadline, tuple(stages),
-                       darboux_seconds).plan()
+    stages = (("given",) if given else ()) + tuple(stages)
+    return _Generation(problem, degree, prefix, provenance, deadline, stages,
+                       darboux_seconds, given).plan()
 
 
 # ------------------------------------------------------------------------------ specs

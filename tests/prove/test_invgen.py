@@ -1,0 +1,115 @@
+"""prove/invgen.py and prove/invariant_candidates.py: invariants generated and proved (issue 14).
+
+True problems must be closed by a proved invariant, false ones never (the cases are in
+tests/cases.py: GENERATION_CASES); a wrong rounded certificate must be discarded."""
+from __future__ import annotations
+
+import pytest
+import sympy
+
+from cases import CTX, GENERATION_CASES, SYMBOLS
+from stationkeep_cli.maths.lie import lie_derivative
+from stationkeep_cli.prove.invariance import ODE
+from stationkeep_cli.prove.invariant_candidates import (Guess, Problem, init_bound_levels,
+                                                        level_guesses, lyapunov_quadratic,
+                                                        rounded_polynomial)
+from stationkeep_cli.prove.invgen import generation_plan, spec_problem
+from stationkeep_cli.spec.formula import parse_formula
+
+x, y = SYMBOLS["x"], SYMBOLS["y"]
+ROTATION = {x: -y, y: x}
+
+
+def problem(field, init, post, domain="true") -> Problem:
+    f = parse_formula
+    return Problem((ODE(field, f(domain, CTX)),), f(init, CTX), f(post, CTX),
+                   post_domain=f(domain, CTX), state=tuple(field))
+
+
+# over ~3 s each (the LZZ passes of the candidates that are not invariant)
+SLOW = {"stable-linear-lyapunov", "rotation-leaves-strip"}
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) if c.name in SLOW
+                                  else c for c in GENERATION_CASES],
+                         ids=[c.name for c in GENERATION_CASES])
+def test_generation_case(run_plan, case):
+    field, domain, init, post = case.parsed()
+    P = Problem((ODE(field, domain),), init, post, post_domain=domain, state=tuple(field))
+    out = run_plan(generation_plan(P, degree=2))
+    if not case.valid:
+        assert not out.closed, f"closed the false {case.name} with {out.invariant}"
+        return
+    assert out.closed == case.found, (case.name, out.reason, out.invariant)
+    if out.closed:
+        assert out.conjuncts and all(c.proofs for c in out.conjuncts)
+        if case.expect:
+            assert parse_formula(case.expect, CTX) in out.parts, out.parts
+
+
+def test_rotation_level_set_of_the_first_integral(run_plan):
+    out = run_plan(generation_plan(problem(ROTATION, "x = 1 & y = 0", "x <= 1"), degree=2))
+    assert out.closed
+    assert out.parts == (sympy.Le(x ** 2 + y ** 2, 1, evaluate=False),)
+    assert out.conjuncts[0].stage == "integrals"
+
+
+def test_a_wrong_rounded_certificate_is_discarded(run_plan):
+    # a numeric "barrier" x^2 + 0.5*y^2 <= 0.3 for the rotation: init (1/2, 0) is inside, but
+    # the ellipse is not invariant (the circle through (1/2, 0) leaves it): never accepted
+    B = rounded_polynomial({(2, 0): 1.0, (0, 2): 0.5000001, (0, 0): -0.3}, (x, y))
+    assert B == x ** 2 + y ** 2 / 2 - sympy.Rational(3, 10)
+    wrong = Guess(sympy.Le(B, 0), "a rounded numeric certificate (test)", "sos")
+    P = problem(ROTATION, "x = 1/2 & y = 0", "x^2 + y^2/2 <= 3/10")
+    out = run_plan(generation_plan(P, given=(wrong,), stages=()))
+    assert not out.closed and wrong.formula not in out.parts
+    # the right one, rounded from noisy floats, is proved exactly and closes the problem
+    C = rounded_polynomial({(2, 0): 0.99999999, (0, 2): 1.00000002, (0, 0): -0.2500001}, (x, y))
+    right = Guess(sympy.Le(C, 0), "a rounded numeric certificate (test)", "sos")
+    out = run_plan(generation_plan(problem(ROTATION, "x = 1/2 & y = 0", "x <= 1/2"),
+                                   given=(right,), stages=()))
+    assert out.closed and out.parts == (right.formula,)
+
+
+def test_lyapunov_quadratic_is_exact():
+    field = {x: -x + y, y: -x - 2 * y}
+    V = lyapunov_quadratic(field, (x, y))
+    assert V is not None
+    A = sympy.Matrix([[-1, 1], [-1, -2]])
+    P = sympy.hessian(V, (x, y)) / 2
+    assert A.T * P + P * A == -sympy.eye(2)
+    # the Lie derivative is -(x^2 + y^2): V decreases
+    assert sympy.expand(lie_derivative(V, field) + x ** 2 + y ** 2) == 0
+    assert lyapunov_quadratic({x: -x + 1, y: -y}, (x, y)) is None      # origin not an equilibrium
+    assert lyapunov_quadratic({x: y, y: -x}, (x, y)) is None           # a centre: no solution
+
+
+def test_levels_through_init():
+    P = problem(ROTATION, "x = 1 & y = 2", "true")
+    forms = {g.formula for g in level_guesses(P, x ** 2 + y ** 2, "W", "integrals")}
+    assert sympy.Le(x ** 2 + y ** 2, 5, evaluate=False) in forms
+    assert sympy.Eq(x ** 2 + y ** 2, 5, evaluate=False) in forms
+    init = parse_formula("x^2 + y^2 - 4 <= 0 & y > 0", CTX)
+    assert 4 in init_bound_levels(x ** 2 + y ** 2, init)
+    # a box: the level suggested by queries bounds W on it (the deciders check it later)
+    B = problem(ROTATION, "0 <= x & x <= 1 & 0 <= y & y <= 2", "true")
+    ups = [g.formula for g in level_guesses(B, x ** 2 + y ** 2, "W", "integrals")
+           if isinstance(g.formula, sympy.LessThan)]
+    assert ups and all(u.rhs >= 5 for u in ups)
+
+
+@pytest.mark.slow
+def test_station_keeping_level_set_found(run_plan):
+    """The default spec with init d = 1/2 & h = -1/2, post d <= 2 and no invariant: closed by a
+    level set of V = d^2 + 2*d*h found by the tool (neither init nor post is inductive)."""
+    from stationkeep_cli.commands.support import load_model
+    from stationkeep_cli.spec.model import SafetyProperty
+    model = load_model(None)
+    d, h = model.symbols["d"], model.symbols["h"]
+    prop = SafetyProperty("near", sympy.And(sympy.Eq(d, sympy.Rational(1, 2)),
+                                            sympy.Eq(h, -sympy.Rational(1, 2))), None, d <= 2)
+    out = run_plan(generation_plan(spec_problem(model, prop)))
+    assert out.closed, out.reason
+    V = d ** 2 + 2 * d * h
+    assert sympy.Le(V, -sympy.Rational(1, 4), evaluate=False) in out.parts
+    assert any("first integral" in c.found_by for c in out.conjuncts)
