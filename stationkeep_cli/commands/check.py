@@ -219,10 +219,20 @@ def generate(spec, outdir, timeout, backend, jobs, no_cache):
         path = outdir / name
         write_atomic(path, text)
         click.echo(str(path))
+    _echo_programs(model)
     for c in claims:
         if c.kind == "safety" and c.verdict.value != "proved":
             click.echo(f"warning: {c.id} is {c.verdict} here; its archive entry uses ODE(1) "
                        f"where no rule proved a mode", err=True)
+
+
+def _echo_programs(model) -> None:
+    """The hybrid program of each claim about an automaton (its dL encoding with the mode
+    variable q; the archive numbers the modes q = 1, 2, ... in spec order)."""
+    from ..obligations.safety import is_hybrid, program_text
+    for prop in model.safety.values():
+        if is_hybrid(model, prop):
+            click.echo(f"safety/{prop.name}: program {program_text(model, prop)}")
 
 
 # Commands of the other stages: name -> "module:attribute", imported only when used (so that

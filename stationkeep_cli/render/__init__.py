@@ -15,10 +15,11 @@ from ..errors import InternalCheckError, KyxSyntaxError
 from ..obligation import Obligation
 from ..spec.formula import to_infix
 from ..spec.model import HybridModel
-from .common import (constant_comment, formula_text, is_real_arithmetic, kyx_names, kyx_string,
-                     renamings, template)
+from .common import (constant_comment, formula_names, formula_text, is_real_arithmetic,
+                     kyx_names, kyx_string, renamings, template)
 from .crosscheck import compare_with_obligations
 from .reach import render_reach_entries
+from .hybrid import hybrid_layout
 from .safety import safety_entry_name, safety_layout
 
 __all__ = ["render_archives", "self_check", "archive_obligations"]
@@ -40,11 +41,21 @@ def _lemma(ob: Obligation, names: Mapping, model: HybridModel) -> dict | None:
     if not is_real_arithmetic(ob):
         return None
     f = ob.closed_formula
+    names = formula_names(f, names)
     free = sorted(f.free_symbols, key=lambda s: s.name)
     consts = [names[s] for s in free if s in model.constants]
-    variables = [names.get(s, s.name) for s in free if s not in model.constants]
+    variables = [names[s] for s in free if s not in model.constants]
     return {"name": ob.id, "description": kyx_string(ob.description), "constants": consts,
             "variables": variables, "formula": formula_text(f, names)}
+
+
+def _entry_layout(model: HybridModel, prop, names: Mapping, proofs=None) -> dict:
+    """The automaton (render/hybrid.py) for transitions or per-mode invariants, else the loop
+    of the modes' guarded ODEs (render/safety.py); the self-check re-derives it itself."""
+    from ..obligations.safety import is_hybrid
+    if is_hybrid(model, prop):
+        return hybrid_layout(model, prop, names, proofs)
+    return safety_layout(model, prop, names, proofs)
 
 
 def render_archives(model: HybridModel, obligations: Sequence[Obligation],
@@ -58,12 +69,14 @@ def render_archives(model: HybridModel, obligations: Sequence[Obligation],
     lemmas = [lem for ob in obligations if (lem := _lemma(ob, names, model)) is not None]
     parts = []
     for i, prop in enumerate(model.safety.values()):
-        layout = safety_layout(model, prop, names, proofs.get(f"safety/{prop.name}"))
+        layout = _entry_layout(model, prop, names, proofs.get(f"safety/{prop.name}"))
         parts.append(template("safety.kyx.j2").render(
             version=__version__, source=kyx_string(model.source), title=kyx_string(model.title),
             entry_name=safety_entry_name(model, prop),
             description=kyx_string(f"{model.title}: {to_infix(prop.init)} -> [alpha] {to_infix(prop.post)}"),
-            constants=constants, variables=variables, renamed=renamings(names),
+            constants=constants, renamed=renamings(names),
+            variables=variables + [layout["mode_variable"]] if "mode_variable" in layout
+            else variables,
             lemmas=lemmas if i == len(model.safety) - 1 else [],
             **layout))
     parts.append(render_reach_entries(model, obligations, names))

@@ -14,7 +14,8 @@ from ..spec.formula import to_infix
 from ..spec.model import HybridModel
 
 __all__ = ["KYX_RESERVED", "template", "kyx_names", "formula_text", "conjunct_text",
-           "renamings", "kyx_string", "constant_comment", "is_real_arithmetic"]
+           "renamings", "kyx_string", "constant_comment", "is_real_arithmetic", "mode_variable",
+           "formula_names"]
 
 
 KYX_RESERVED = {"true", "false", "Real", "Bool", "HP", "HG", "Axiom", "End", "Functions",
@@ -44,16 +45,36 @@ def kyx_names(model: HybridModel) -> dict:
     out: dict = {}
     used: set = set()
     for sym in list(model.constants) + list(model.state) + list(model.controls):
-        base = "".join(ch for ch in sym.name if ch.isalnum()) or "v"
-        if not base[0].isalpha():
-            base = "v" + base
-        name = base
-        k = 1
-        while name in used or name in KYX_RESERVED:
-            name = f"{base}v" if k == 1 else f"{base}v{k}"
-            k += 1
+        name = _identifier(sym.name, used)
         used.add(name)
         out[sym] = name
+    return out
+
+
+def _identifier(name: str, used) -> str:
+    base = "".join(ch for ch in name if ch.isalnum()) or "v"
+    if not base[0].isalpha():
+        base = "v" + base
+    out, k = base, 1
+    while out in used or out in KYX_RESERVED:
+        out = f"{base}v" if k == 1 else f"{base}v{k}"
+        k += 1
+    return out
+
+
+def mode_variable(names: Mapping) -> str:
+    """The KeYmaera X name of the mode variable q of a hybrid program (apart from the model's)."""
+    return _identifier("q", set(names.values()))
+
+
+def formula_names(f, names: Mapping) -> dict:
+    """The renderer's names, plus one for each other free symbol of ``f`` (the fresh value
+    ``v_any`` of a ``'*'`` reset becomes ``vany``)."""
+    out = dict(names)
+    used = set(out.values())
+    for s in sorted(f.free_symbols - set(out), key=lambda x: x.name):
+        out[s] = _identifier(s.name, used)
+        used.add(out[s])
     return out
 
 
@@ -77,6 +98,8 @@ def kyx_string(s: str) -> str:
 
 
 def constant_comment(c) -> str:
+    if c.value is None:
+        return f"symbolic: assumed {to_infix(c.facts)}"
     return f"{to_infix(c.value)}: defined by {to_infix(c.facts)}"
 
 

@@ -11,7 +11,8 @@ from ..obligations.coherence import coherence_atoms, darboux_cofactor
 from ..spec.model import HybridModel, SafetyProperty
 from .common import conjunct_text, formula_text
 
-__all__ = ["safety_layout", "safety_entry_name", "mode_tactic", "step_tactic", "RULE_TACTICS"]
+__all__ = ["safety_layout", "safety_entry_name", "mode_tactic", "step_tactic", "RULE_TACTICS",
+           "coherence_split"]
 
 
 def safety_entry_name(model: HybridModel, prop: SafetyProperty) -> str:
@@ -19,16 +20,12 @@ def safety_entry_name(model: HybridModel, prop: SafetyProperty) -> str:
     return f"{model.name}: safety {prop.name}"
 
 
-def safety_layout(model: HybridModel, prop: SafetyProperty, names: Mapping,
-                  proofs: Mapping | None = None) -> dict:
-    """The pieces of the safety ArchiveEntry (also used by the self-check); ``proofs``: mode ->
-    the InvarianceOutcome that proved the invariant there (prove/invariance.py)."""
-    proofs = proofs or {}
+def coherence_split(model: HybridModel) -> tuple[list, dict]:
+    """(the coherence equations whose derivative vanishes in every mode: they go into the loop
+    invariant, proved by dI after a dC; mode -> its domain with the other coherence atoms
+    added, as the paper did for d*e = 1)."""
     atoms = coherence_atoms(model)
     gens = list(model.state)
-    # coherence equations whose derivative vanishes in every mode go into the loop invariant
-    # (proved by dI after a dC); the others are added to every mode's domain, as the paper did
-    # for d*e = 1.
     in_invariant, in_domain = [], []
     for a in atoms:
         if a.rel_op == "==" and all(darboux_cofactor(a.lhs, m.field, gens) == 0
@@ -36,10 +33,22 @@ def safety_layout(model: HybridModel, prop: SafetyProperty, names: Mapping,
             in_invariant.append(a)
         else:
             in_domain.append(a)
-    modes = []
+    domains = {}
     for m in model.modes.values():
         extra = [a for a in in_domain if a not in _normal_set(m.domain)]
-        domain = sympy.And(m.domain, *extra) if extra else m.domain
+        domains[m.name] = sympy.And(m.domain, *extra) if extra else m.domain
+    return in_invariant, domains
+
+
+def safety_layout(model: HybridModel, prop: SafetyProperty, names: Mapping,
+                  proofs: Mapping | None = None) -> dict:
+    """The pieces of the safety ArchiveEntry (also used by the self-check); ``proofs``: mode ->
+    the InvarianceOutcome that proved the invariant there (prove/invariance.py)."""
+    proofs = proofs or {}
+    in_invariant, domains = coherence_split(model)
+    modes = []
+    for m in model.modes.values():
+        domain = domains[m.name]
         ode = ", ".join(f"{names[x]}' = {formula_text(rhs, names)}" for x, rhs in m.field.items())
         modes.append({"name": m.name, "ode": ode, "domain": formula_text(domain, names),
                       "domain_formula": domain})

@@ -21,7 +21,7 @@ levels where that reading flips (an atom's expression at +-tol) are non-terminal
 and exit times are exact up to the integrator's tolerance, and two sets that share a boundary
 (R1: phi < pi/4, R2: pi/4 <= phi) hand over at one and the same time.
 
-One piece (about 890 lines): the event loop, sliding and the segment integrator share the simulator's state.
+One piece (about 1000 lines): the event loop, sliding, the automaton's jumps and the segment integrator share the simulator's state.
 """
 from __future__ import annotations
 
