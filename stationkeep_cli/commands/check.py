@@ -229,9 +229,10 @@ def generate(spec, outdir, timeout, backend, jobs, no_cache):
 def _echo_programs(model) -> None:
     """The hybrid program of each claim about an automaton (its dL encoding with the mode
     variable q; the archive numbers the modes q = 1, 2, ... in spec order)."""
-    from ..obligations.safety import is_hybrid, program_text
+    from ..render.hybrid import is_automaton
     for prop in model.safety.values():
-        if is_hybrid(model, prop):
+        if is_automaton(model, prop):
+            from ..obligations.safety import program_text
             click.echo(f"safety/{prop.name}: program {program_text(model, prop)}")
 
 

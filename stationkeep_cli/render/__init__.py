@@ -19,7 +19,7 @@ from .common import (constant_comment, formula_names, formula_text, is_real_arit
                      kyx_names, kyx_string, renamings, template)
 from .crosscheck import compare_with_obligations
 from .reach import render_reach_entries
-from .hybrid import hybrid_layout
+from .hybrid import hybrid_layout, is_automaton
 from .safety import safety_entry_name, safety_layout
 
 __all__ = ["render_archives", "self_check", "archive_obligations"]
@@ -52,8 +52,7 @@ def _lemma(ob: Obligation, names: Mapping, model: HybridModel) -> dict | None:
 def _entry_layout(model: HybridModel, prop, names: Mapping, proofs=None) -> dict:
     """The automaton (render/hybrid.py) for transitions or per-mode invariants, else the loop
     of the modes' guarded ODEs (render/safety.py); the self-check re-derives it itself."""
-    from ..obligations.safety import is_hybrid
-    if is_hybrid(model, prop):
+    if is_automaton(model, prop):
         return hybrid_layout(model, prop, names, proofs)
     return safety_layout(model, prop, names, proofs)
 

@@ -20,7 +20,13 @@ from ..spec.model import HybridModel, SafetyProperty
 from .common import conjunct_text, formula_text, mode_variable
 from .safety import coherence_split, mode_tactic, safety_layout
 
-__all__ = ["hybrid_layout", "mode_numbers", "hybrid_steps", "entry_layout"]
+__all__ = ["hybrid_layout", "mode_numbers", "hybrid_steps", "entry_layout", "is_automaton"]
+
+
+def is_automaton(model: HybridModel, prop: SafetyProperty) -> bool:
+    """Is the claim's program the automaton with a mode variable (transitions, or an invariant
+    per mode), as obligations/safety.is_hybrid decides for its obligations?"""
+    return model.has_transitions or prop.mode_invariants is not None
 
 
 def mode_numbers(model: HybridModel) -> dict:
@@ -109,7 +115,6 @@ def hybrid_layout(model: HybridModel, prop: SafetyProperty, names: Mapping,
 def entry_layout(model: HybridModel, prop: SafetyProperty, names: Mapping, proofs=None) -> dict:
     """The safety entry's pieces: the automaton with its mode variable for transitions or
     per-mode invariants, else the loop of the modes' guarded ODEs (render/safety.py)."""
-    from ..obligations.safety import is_hybrid
-    if is_hybrid(model, prop):
+    if is_automaton(model, prop):
         return hybrid_layout(model, prop, names, proofs)
     return safety_layout(model, prop, names, proofs)
