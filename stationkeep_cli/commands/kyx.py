@@ -107,14 +107,19 @@ def import_command(archive, outdir, jobs, timeout, backend):
     check-kyx (dW, dI, Darboux, barrier, differential cuts, LZZ); check-kyx also uses the
     guards and tests of loop branches, which the spec drops (more runs: sound, but it may
     then prove less).  An entry shown false (a real counterexample) is skipped with it.
+
+    A loop of one ODE followed by its jumps (pre -> [{ODE; {?G1; resets1 ++ ...}}*] post, as
+    the bouncing ball) becomes a spec with transitions once check-kyx proves it, with the loop
+    invariant that proved it.  Other entries of dL's box fragment are checked by check-kyx
+    only (listed as skipped).
     """
     from ..kyximport.check import check_imported, roundtrip_problems
-    from ..kyximport.convert import Imported
+    from ..kyximport.convert import BoxProblem, Imported
     _check_backend(backend)
     items = _load(archive)
     # every entry is checked: guesses to pick the invariant, given invariants to report
     # whether the spec written will prove
-    convertible = [it for it in items if isinstance(it, Imported)]
+    convertible = [it for it in items if isinstance(it, (Imported, BoxProblem))]
     decided = {}
     if convertible:
         outcomes, interrupted = check_imported(convertible, jobs=jobs or cpu_count(),
@@ -125,6 +130,14 @@ def import_command(archive, outdir, jobs, timeout, backend):
             sys.exit(130)
     written, skipped, bad = [], [], 0
     for it in items:
+        if isinstance(it, BoxProblem):
+            path, why = _automaton_spec(it, decided[it.index], outdir)
+            if path is None:
+                skipped.append((it.entry, why))
+            else:
+                written.append(path)
+                click.echo(str(path))
+            continue
         if not isinstance(it, Imported):
             skipped.append((it.entry, it.reason))
             bad += it.verdict == "error"
@@ -154,6 +167,35 @@ def import_command(archive, outdir, jobs, timeout, backend):
         for name, reason in skipped:
             click.echo(f"  {name or '<header>'}: {reason}")
     sys.exit(1 if bad else 0)
+
+
+def _automaton_spec(box, outcome, outdir: Path):
+    """A proved box-fragment entry in the automaton shape (kyximport/automaton.py) -> the
+    spec written (its path, None) or (None, why not)."""
+    from ..errors import SpecError, Unsupported
+    from ..kyximport.automaton import automaton_shape, automaton_spec_yaml
+    from ..kyximport.boxcheck import loop_invariant_of
+    from ..spec.loader import load_spec_text
+    from ..spec.model import build_model
+    if outcome.verdict != "proved":
+        what = {"false": "the problem is false", "not_proved": "not proved"}.get(
+            outcome.verdict, outcome.verdict)
+        return None, f"{what}: {outcome.reason}"
+    try:
+        automaton_shape(box)
+    except Unsupported as exc:
+        return None, f"proved by check-kyx, but no spec is written ({box.why_not_spec}; {exc})"
+    inv = loop_invariant_of(box, outcome)
+    if inv is None:
+        return None, "proved, but its loop invariant is not known to the spec writer"
+    text = automaton_spec_yaml(box, inv)
+    try:
+        build_model(load_spec_text(text, f"<{box.spec_name}.yaml>"))
+    except SpecError as exc:
+        return None, f"internal: the spec does not load: {exc}"
+    path = outdir / f"{box.spec_name}.yaml"
+    write_atomic(path, text)
+    return path, ""
 
 
 _MARK = {"proved": "proved", "false": "FALSE", "not_proved": "not proved", "unknown": "unknown",

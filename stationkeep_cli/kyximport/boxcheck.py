@@ -22,7 +22,7 @@ from ..spec.formula import to_infix
 from .convert import BoxProblem
 from .runner import Task, TaskFailed, parallel
 
-__all__ = ["invariant_candidates", "plan_box_entry", "INVARIANCE_BUDGET"]
+__all__ = ["invariant_candidates", "plan_box_entry", "loop_invariant_of", "INVARIANCE_BUDGET"]
 
 INVARIANCE_BUDGET = 4      # as check.py: one invariance search may use this many x timeout
 
@@ -144,8 +144,10 @@ def plan_box_entry(problem: BoxProblem, *, backend: str = "z3", timeout: float =
                        counterexample=cex, time="0", premise=refuted.obligation.id,
                        backend=backend_text, **base)
     if proved.proved:
+        top = proved.loop_invariants[0] if proved.loop_invariants else None
         return Outcome(verdict="proved", reason="; ".join(proved.rules) or "dL's axioms and QE",
-                       backend=backend_text, **base)
+                       backend=backend_text, invariant=None if top is None else text(top[1]),
+                       invariant_source=None if top is None else top[2], **base)
     verdict = "unknown" if proved.unknown else "not_proved"
     detail = "; ".join(proved.failures[:4])
     return Outcome(verdict=verdict, reason=f"not proved: {detail}", backend=backend_text,
@@ -158,3 +160,23 @@ def _dl(name: str, problem: BoxProblem) -> str:
     by_name = {s.name: n for s, n in problem.dl_names.items()}
     base, sep, k = name.partition("__")
     return by_name.get(base, base) + (sep + k if sep else "")
+
+
+def loop_invariant_of(problem: BoxProblem, outcome):
+    """The outermost loop's invariant that proved ``outcome`` (a proved Outcome of
+    :func:`plan_box_entry`), as a formula: its candidate whose text the outcome names."""
+    from ..prove.programs import Box, Connective, Loop, is_first_order
+    if outcome.invariant is None:
+        return None
+    f = problem.problem
+    while isinstance(f, Connective) and f.op == "->":
+        f = f.args[1]
+    if not (isinstance(f, Box) and isinstance(f.program, Loop)):
+        return None
+    goal = f.post if is_first_order(f.post) else None
+    req = CandidateRequest("loop", f.program, goal, (), problem.precondition)
+    names = dict(problem.dl_names)
+    for c in invariant_candidates(req, problem):
+        if to_infix(c.formula, names) == outcome.invariant:
+            return c.formula
+    return None

@@ -246,12 +246,14 @@ class ProofOutcome:
     failures: list = field(default_factory=list)    # "id: reason" of failed premises
     unknown: bool = False
     rules: list = field(default_factory=list)       # what proved each loop/ODE
+    loop_invariants: list = field(default_factory=list)   # (path, J, source) of each loop proved
 
     @staticmethod
     def all_of(outs: list) -> "ProofOutcome":
         return ProofOutcome(all(o.proved for o in outs),
                             [f for o in outs for f in o.failures],
-                            any(o.unknown for o in outs), [r for o in outs for r in o.rules])
+                            any(o.unknown for o in outs), [r for o in outs for r in o.rules],
+                            [j for o in outs for j in o.loop_invariants])
 
 
 @dataclass
@@ -446,6 +448,7 @@ class _Prover:
             res = ProofOutcome.all_of(outs)
             if res.proved:
                 res.rules.insert(0, f"loop induction with {self.text(J)} ({cand.source})")
+                res.loop_invariants.insert(0, (w.path, J, cand.source))
                 return res
             failures += [f"[{cand.source}] {x}" for x in res.failures[:3]]
             unknown = unknown or res.unknown

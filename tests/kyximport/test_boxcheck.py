@@ -124,3 +124,29 @@ def test_corpus_bouncing_balls_are_proved(name):
         pytest.skip(f"KeYmaera X corpus not found at {path} (set SKVERIFY_KYX_CORPUS)")
     report = check_archive(path, jobs=2, timeout=10)
     assert [o.verdict for o in report.outcomes] == ["proved"], report.outcomes[0].reason
+
+
+BALL = r"""
+ArchiveEntry "Bouncing ball"
+Definitions Real H; Real g; Real c; End.
+ProgramVariables Real x, v; End.
+Problem
+  x >= 0 & x = H & v = 0 & g > 0 & 1 >= c & c >= 0
+  -> [{ {x' = v, v' = -g & x >= 0} {?x = 0; v := -c*v; ++ ?x != 0;} }*@invariant(2*g*x <= 2*g*H - v^2 & x >= 0)]
+     (x >= 0 & x <= H)
+End.
+End.
+"""
+
+
+@pytest.mark.slow
+def test_import_writes_a_spec_with_transitions_that_check_proves(tmp_path):
+    from spectext import run, write
+    path = write(tmp_path, BALL, "ball.kyx")
+    r = run("import", str(path), "-o", str(tmp_path / "out"), "-j", "2")
+    assert r.exit_code == 0, r.output
+    spec = tmp_path / "out" / "bouncing_ball.yaml"
+    text = spec.read_text()
+    assert "transitions:" in text and "v: -c*v" in text
+    r = run("check", str(spec))
+    assert r.exit_code == 0 and "PROVED" in r.output, r.output
