@@ -98,10 +98,14 @@ def _both_signs(p) -> list:
 
 
 def atom_guesses(problem: Problem) -> list:
-    """Stage 1: the atoms of init, post and the domains, and both signs of their polynomials."""
+    """Stage 1: post and init as they are, the atoms of init, post and the domains, and both
+    signs of their polynomials."""
     out = []
     sources = [("postcondition", problem.post), ("precondition", problem.init)]
     sources += [(f"domain of {o.mode or 'the ODE'}", o.domain) for o in problem.odes]
+    for what, f in sources[:2]:            # the whole formula (a disjunction, say) first
+        if f not in (sympy.true, sympy.false) and len(_atoms(f)) > 1:
+            out.append(Guess(f, f"the {what} itself", "atoms"))
     for what, f in sources:
         for a in _atoms(f):
             if a.rel_op != "!=":

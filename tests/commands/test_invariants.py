@@ -1,4 +1,4 @@
-"""``skverify darboux`` and ``skverify integrals`` through click's test runner (the command
+"""``skverify darboux``, ``skverify integrals`` and ``skverify invariant`` through click's test runner (the command
 objects directly, so the tests do not depend on their registration)."""
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ import sympy
 from click.testing import CliRunner
 
 from stationkeep_cli.commands.support import load_model
-from stationkeep_cli.commands.invariants import darboux_command, integrals_command
+from stationkeep_cli.commands.invariants import (darboux_command, integrals_command,
+                                                 invariant_command)
 from stationkeep_cli.spec.formula import FormulaContext, parse_term
 
 from spectext import default_text, mutate, write
@@ -313,3 +314,96 @@ def test_integrals_without_safety_uses_level_0(tmp_path):
     r = run(integrals_command, str(spec), "--mode", "spin")
     assert "level 0: the spec has no safety init to contain" in r.stdout
     assert "    init: x^2 + y^2 <= 0\n" in _snippet(r.stdout)
+
+
+# ---------------------------------------------------------------------------------------------
+# invariant (generated: prove/invgen.py)
+
+CIRCLING = """name: rotation
+variables: {x: {}, y: {}}
+dynamics: {x: -y, y: x}
+modes: {only: {control: {}, domain: "true"}}
+safety:
+  bounded:
+    init: x = 1 & y = 0
+    post: x <= 1
+  leaves:
+    init: x = 1 & y = 0
+    post: y <= 1/2
+"""
+
+ROTATION_KYX = """ArchiveEntry "Rotation bounded"
+ProgramVariables Real x; Real y; End.
+Problem x = 1 & y = 0 -> [{x' = -y, y' = x}] x <= 1 End.
+End.
+
+ArchiveEntry "Rotation leaves"
+ProgramVariables Real x; Real y; End.
+Problem x = 1 & y = 0 -> [{x' = -y, y' = x}] y <= 1/2 End.
+End.
+"""
+
+
+def test_invariant_of_a_spec_claim_pastes_back(tmp_path):
+    from stationkeep_cli.spec.loader import load_spec
+    from stationkeep_cli.spec.model import build_model
+    path = write(tmp_path, CIRCLING)
+    r = run(invariant_command, str(path), "--claim", "bounded")
+    assert r.exit_code == 0, r.output
+    assert "invariant: x^2 + y^2 <= 1" in r.output
+    assert "first integral x^2 + y^2" in r.output and "by dI" in r.output
+    # the safety: block pastes into the spec and is proved there
+    block = r.output.split("paste:\n", 1)[1]
+    lines = [ln[2:] for ln in block.splitlines()]
+    text = CIRCLING.split("safety:")[0] + "\n".join(lines) + "\n"
+    model = build_model(load_spec(write(tmp_path, text, "pasted.yaml")))
+    inv = model.safety["bounded"].invariant
+    assert inv is not None and str(inv) == "x**2 + y**2 <= 1"
+
+
+def test_invariant_of_a_false_claim_is_not_found(tmp_path):
+    path = write(tmp_path, CIRCLING)
+    r = run(invariant_command, str(path), "--claim", "safety/leaves", "--json")
+    assert r.exit_code == 1, r.output
+    data = json.loads(r.output)
+    assert data["closed"] is False and data["snippet"] is None
+
+
+@pytest.mark.slow
+def test_invariant_of_an_archive_entry(tmp_path):
+    from stationkeep_cli.kyx.parser import parse_formula
+    path = write(tmp_path, ROTATION_KYX, "rot.kyx")
+    r = run(invariant_command, str(path), "--entry", "Rotation bounded", "--json")
+    assert r.exit_code == 0, r.output
+    data = json.loads(r.output)
+    assert data["snippet"].startswith("@invariant(x^2 + y^2 <= 1)")
+    for c in data["conjuncts"]:
+        parse_formula(c["formula"])              # KeYmaera X syntax: our parser reads it
+    r = run(invariant_command, str(path), "--entry", "Rotation leaves")
+    assert r.exit_code == 1 and "no invariant found" in r.output
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--claim", "nope"], "unknown safety claim 'nope'"),
+    (["--entry", "x"], "--entry is for a .kyx archive"),
+])
+def test_invariant_bad_input(tmp_path, args, message):
+    path = write(tmp_path, CIRCLING)
+    r = CliRunner().invoke(invariant_command, [str(path), *args])
+    assert r.exit_code == 2
+    assert message in r.output and r.output.count("\n") == 1
+
+
+@pytest.mark.slow
+def test_invariant_station_keeping_near(tmp_path):
+    """The default spec with init d = 1/2 & h = -1/2, post d <= 2, no invariant: a level set of
+    V = d^2 + 2*d*h, found by the tool."""
+    text = mutate(default_text(), """  station_keeping:
+    init: d^2 + 2*d*h <= 0
+    invariant: d^2 + 2*d*h <= 0
+    post: d^2 + 2*d*h <= 0""", """  near:
+    init: d = 1/2 & h = -1/2
+    post: d <= 2""")
+    r = run(invariant_command, str(write(tmp_path, text)))
+    assert r.exit_code == 0, r.output
+    assert "invariant: d^2 + 2*d*h <= -1/4" in r.output
