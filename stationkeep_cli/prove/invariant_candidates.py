@@ -291,10 +291,10 @@ def lyapunov_quadratic(fld: Mapping, variables: tuple):
     if n == 0 or n > 6:
         return None
     origin = {x: 0 for x in variables}
-    if any(sympy.expand(sympy.sympify(fld.get(x, 0)).subs(origin)) != 0 for x in variables):
+    rhs = {x: sympy.sympify(fld.get(x, 0), strict=True) for x in variables}
+    if any(sympy.expand(rhs[x].subs(origin)) != 0 for x in variables):
         return None
-    A = sympy.Matrix(n, n, lambda i, j: sympy.diff(fld.get(variables[i], 0),
-                                                   variables[j]).subs(origin))
+    A = sympy.Matrix(n, n, lambda i, j: sympy.diff(rhs[variables[i]], variables[j]).subs(origin))
     if any(not a.is_Rational for a in A):
         return None
     ps = sympy.symbols(f"_p0:{n * (n + 1) // 2}")
@@ -317,8 +317,9 @@ def lyapunov_guesses(problem: Problem) -> list:
     """Stage 4: level sets of each mode's Lyapunov quadratic through init."""
     out = []
     for o in problem.odes:
-        if problem.parameters and any(sympy.sympify(v).free_symbols & set(problem.parameters)
-                                      for v in o.field.values()):
+        params = set(problem.parameters)
+        if params and any(sympy.sympify(v, strict=True).free_symbols & params
+                          for v in o.field.values()):
             continue
         V = lyapunov_quadratic(o.field, tuple(problem.state))
         if V is None:
