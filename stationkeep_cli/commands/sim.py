@@ -334,7 +334,8 @@ def areas_command(spec, depth, as_json, constants):
     model = simulation_model_of(spec, constants)
     sim = simulation_spec(model)
     plane = plane_of(model, sim)
-    items = [(f"invariant {n}", "invariant", p.invariant) for n, p in model.safety.items()]
+    items = [(f"invariant {n}", "invariant", p.invariant) for n, p in model.safety.items()
+             if p.invariant is not None]
     items += [(n, "set", f) for n, f in sim.sets.items()]
     reach = reachability_spec(model)
     if reach is not None:

@@ -112,7 +112,8 @@ def _window_sets(model, sim) -> list:
     from .simspec import reachability_spec
     out = []
     for name, prop in model.safety.items():
-        out.append((f"invariant {name}", prop.invariant))
+        if prop.invariant is not None:          # none given: to be generated
+            out.append((f"invariant {name}", prop.invariant))
         out.append((f"init {name}", prop.init))
     reach = reachability_spec(model)
     if reach is not None:

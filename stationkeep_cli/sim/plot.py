@@ -18,6 +18,13 @@ mathtext; the figure is 7 in wide; titles cite the paper's figures only for the 
                    the nested sets (alias: ``sets``)                            (Fig. 6)
 * ``trajectories`` the vehicle's path in the Cartesian plane (needs the spec's
                    ``cartesian`` block)
+
+With transitions, ``invariants`` also draws the run from ``simulation.from`` (or ``--from``),
+each jump a dashed segment from the state before the reset to the state after it, a cross where
+the guard was met; ``PlotResult.jumps`` lists them.
+
+One piece (about 620 lines): the painter and its panels share the grid, its caches and the
+legend style.
 """
 from __future__ import annotations
 
@@ -56,6 +63,7 @@ class PlotResult:
     panels: list
     notes: list = field(default_factory=list)
     size: tuple = (0, 0)         # inches
+    jumps: list = field(default_factory=list)   # the jumps marked: panel, t, before, after (x, y)
 
 
 def _label(name: str) -> str:
@@ -220,6 +228,7 @@ class _Painter:
         self._margins = {}
         self._watch = None
         self._simulators = {}
+        self.jumps = []              # the jumps marked on the panels (PlotResult.jumps)
 
     def mask(self, formula):
         key = id(formula)
@@ -307,13 +316,15 @@ class _Painter:
             return None
         return (lo, min(hi, top * 1.3 + 0.05 * (hi - lo)))
 
-    def line(self, ax, traj, label, color="black", stop_at=None, handles=None):
+    def line(self, ax, traj, label, color="black", stop_at=None, handles=None, panel=None):
         x = traj.column(self.plane.x).copy()
         y = traj.column(self.plane.y).copy()
         t = traj.t
         if stop_at is not None:
             keep = t <= stop_at + 1e-12
-            x, y = x[keep], y[keep]
+            x, y, t = x[keep], y[keep], t[keep]
+        if traj.hybrid and len(x) > 1:
+            x, y = self.mark_jumps(ax, t, x, y, color, handles, panel)
         if self.model.variable(self.plane.x).range is not None and len(x) > 1:
             period = 0.5 * (self.plane.xlim[1] - self.plane.xlim[0])
             jumps = np.flatnonzero(np.abs(np.diff(x)) > period) + 1
@@ -327,12 +338,32 @@ class _Painter:
         if handles is not None:
             handles.append(ln)
 
+    def mark_jumps(self, ax, t, x, y, color, handles, panel):
+        """Break the line where a transition jumped (two samples at one time), draw each jump
+        as a dashed segment from the state before to the state after, and a cross at the
+        state before; the jumps are recorded in ``self.jumps``."""
+        from matplotlib.lines import Line2D
+        at = np.flatnonzero((np.diff(t) == 0) & ((np.diff(x) != 0) | (np.diff(y) != 0))) + 1
+        for i in at:
+            self.jumps.append({"panel": panel, "t": float(t[i]),
+                               "before": (float(x[i - 1]), float(y[i - 1])),
+                               "after": (float(x[i]), float(y[i]))})
+            ax.plot([x[i - 1], x[i]], [y[i - 1], y[i]], linestyle=(0, (2, 2)), color=color,
+                    linewidth=0.8, alpha=0.8)
+        if at.size:
+            ax.plot(x[at - 1], y[at - 1], "x", color="#d62728", markersize=4, mew=1.0, zorder=6)
+            if handles is not None:
+                handles.append(Line2D([], [], color="#d62728", marker="x", linestyle=(0, (2, 2)),
+                                      markersize=4, label=f"jump ({at.size}: dashed from before "
+                                                          f"to after the reset)"))
+        return np.insert(x, at, np.nan), np.insert(y, at, np.nan)
+
     def label(self, name, formula):
         return math_label(name, formula, self.model)
 
     def nested_sets(self):
         """simulation.sets that lie inside some safety invariant (on the grid)."""
-        invs = [p.invariant for p in self.model.safety.values()]
+        invs = [f for _, f in _invariants(self.model)]
         out = []
         for name, f in self.sim.sets.items():
             m = self.mask(f)
@@ -358,15 +389,30 @@ def _simulate(pt, state, cartesian=False):
     return pt._simulators[key].run(state), pt._watch[1]
 
 
-def _panel_invariants(pt, ax, notes):
+def _invariants(model) -> list:
+    """(name, invariant) of the safety properties that give one (else it is to be generated)."""
+    return [(n, p.invariant) for n, p in model.safety.items() if p.invariant is not None]
+
+
+def _panel_invariants(pt, ax, notes, start=None):
+    """The invariants and inits; for a spec with transitions also the run from the start,
+    its jumps marked (a dashed segment from the state before to the state after, a cross
+    where the guard was met)."""
     handles = []
-    invs = list(pt.model.safety.items())
-    for name, prop in invs:
-        pt.fill(ax, prop.invariant, _FIG3, pt.label(name, prop.invariant), handles=handles)
-    for name, prop in invs:
+    invs = _invariants(pt.model)
+    for name, inv in invs:
+        pt.fill(ax, inv, _FIG3, pt.label(name, inv), handles=handles)
+    for name, prop in pt.model.safety.items():
         if prop.init != prop.invariant:
             pt.outline(ax, prop.init, pt.label(f"init of {name}", prop.init), handles)
-    pt.axes(ax, "invariants", pt.zoom([p.invariant for _, p in invs]))
+    if start is not None and pt.model.has_transitions:
+        traj, _ = _simulate(pt, start[0])
+        pt.line(ax, traj, f"run from {start[1]}: {traj.jumps} jump"
+                          f"{'' if traj.jumps == 1 else 's'}", handles=handles, panel="invariants")
+        if traj.status != "until":
+            notes.append(f"invariants: the run from {start[1]} ended at t={traj.t_end:.6g}: "
+                         f"{traj.message}")
+    pt.axes(ax, "invariants", pt.zoom([f for _, f in invs]))
     _legend(ax, handles)
 
 
@@ -394,10 +440,9 @@ def _panel_regions(pt, ax, notes, start):
 def _panel_attractor(pt, ax, notes):
     from .phase import sliding_set
     handles = []
-    invs = [p.invariant for p in pt.model.safety.values()]
-    for name, prop in pt.model.safety.items():
-        pt.fill(ax, prop.invariant, _INVARIANT, pt.label(name, prop.invariant),
-                alpha=0.35, handles=handles)
+    invs = [f for _, f in _invariants(pt.model)]
+    for name, inv in _invariants(pt.model):
+        pt.fill(ax, inv, _INVARIANT, pt.label(name, inv), alpha=0.35, handles=handles)
     nested = pt.nested_sets()
     for name in nested:
         f = pt.sim.sets[name]
@@ -426,9 +471,8 @@ def _panel_jaulin(pt, ax, notes):
     for name in others:
         f = pt.sim.sets[name]
         pt.fill(ax, f, _OTHER, f"{name} (simulation.sets)", alpha=0.55, handles=handles)
-    for name, prop in pt.model.safety.items():
-        pt.fill(ax, prop.invariant, _INVARIANT, pt.label(name, prop.invariant), alpha=0.7,
-                handles=handles)
+    for name, inv in _invariants(pt.model):
+        pt.fill(ax, inv, _INVARIANT, pt.label(name, inv), alpha=0.7, handles=handles)
     for name in nested:
         f = pt.sim.sets[name]
         pt.fill(ax, f, _NESTED, pt.label(name, f), alpha=0.8, handles=handles)
@@ -569,7 +613,7 @@ def render(model, what: list, fmt: str = "png", *, grid: int = 500, start=None,
         else:
             ax = fig.add_subplot(gs[r, 2 * c:2 * c + 2])
         if panel == "invariants":
-            _panel_invariants(pt, ax, notes)
+            _panel_invariants(pt, ax, notes, start)
         elif panel == "regions":
             _panel_regions(pt, ax, notes, start)
         elif panel == "attractor":
@@ -581,4 +625,4 @@ def render(model, what: list, fmt: str = "png", *, grid: int = 500, start=None,
     fig.suptitle(model.title, fontsize=11)
     buf = io.BytesIO()
     fig.savefig(buf, format=fmt, dpi=dpi, facecolor="white")
-    return PlotResult(buf.getvalue(), list(drawn), notes, size)
+    return PlotResult(buf.getvalue(), list(drawn), notes, size, pt.jumps)

@@ -593,6 +593,6 @@ def watch_sets(model, sim=None):
             out.append(WatchSet(reach.goal[0], "goal", reach.goal[1], sim.tolerance))
         goal = reach.goal[0] if reach.goal else None
     out += [WatchSet(f"invariant {n}", "invariant", p.invariant, sim.tolerance)
-            for n, p in model.safety.items()]
+            for n, p in model.safety.items() if p.invariant is not None]
     out += [WatchSet(n, "set", f, sim.tolerance) for n, f in sim.sets.items()]
     return out, goal

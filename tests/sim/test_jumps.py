@@ -185,3 +185,23 @@ def test_falsify_samples_constants_and_finds_a_jumping_run():
     (ok,) = falsify(right, 12, seed=1)
     assert ok.samples > 0 and ok.counterexamples == 0
     assert sympy.Symbol("c", real=True) in right.constants
+
+
+def test_plot_marks_each_jump_of_the_run(tmp_path):
+    from stationkeep_cli.sim.plot import render
+    m = simulation_model(model_of(BALL), "c=1")
+    r = render(m, ["invariants"], "png", grid=80, until=4.0)
+    assert r.panels == ["invariants"] and r.data[:4] == b"\x89PNG"
+    assert [round(j["t"], 4) for j in r.jumps] == [1.0, 3.0]
+    for j in r.jumps:
+        (h0, v0), (h1, v1) = j["before"], j["after"]
+        assert abs(h0) < 1e-6 and h1 == h0                 # the height does not jump
+        assert v0 == pytest.approx(-10, abs=1e-4) and v1 == pytest.approx(10, abs=1e-4)
+    # the command writes the image and reports the panel
+    path = tmp_path / "ball.yaml"
+    path.write_text(BALL.replace("LIMIT", "1"))
+    out = tmp_path / "ball.png"
+    res = CliRunner().invoke(cli, ["plot", str(path), "-o", str(out), "--grid", "80",
+                                   "--constants", "c=1/2"])
+    assert res.exit_code == 0, res.output
+    assert out.stat().st_size > 1000 and "invariants" in res.output
