@@ -23,6 +23,7 @@ LAZY_COMMANDS = {
     "simulate": "stationkeep_cli.commands.sim:simulate_command",
     "plot": "stationkeep_cli.commands.sim:plot_command",
     "areas": "stationkeep_cli.commands.sim:areas_command",
+    "parameters": "stationkeep_cli.commands.parameters:parameters_command",
 }
 
 

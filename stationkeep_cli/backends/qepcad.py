@@ -34,6 +34,14 @@ exponential in the number of variables: beyond about 6 variables of degree > 2 e
 QEPCAD's default McCallum projection needs a "well-oriented" input; when it is not, QEPCAD says
 so ("Delineating polynomial should be added") and the problem is run again with Hong's
 projection (complete, larger); any other error message makes the answer UNKNOWN.
+
+Quantifier elimination with free variables (``eliminate``, for the parametric verdicts of
+prove/parameters.py): ``(A x1)...(A xn)[ phi ]`` with the parameters free, under QEPCAD's
+``assume``; its solution formula is read back exactly (``parse_solution``).
+
+One piece (about 650 lines): the session writer, the readers of QEPCAD's output (witness
+cells, solution formulas, its polynomial syntax) and the two entry points share QEPCAD's syntax
+both ways; split, the readers would have to be exported for one caller each.
 """
 from __future__ import annotations
 
@@ -480,3 +488,150 @@ def _kill(proc) -> None:
         proc.communicate(timeout=5)
     except Exception:  # noqa: BLE001 - best effort after a kill
         pass
+
+
+# ---------------------------------------------------------------------------------------
+# Quantifier elimination with free variables (parametric verdicts, prove/parameters.py)
+# ---------------------------------------------------------------------------------------
+_SOLUTION = re.compile(r"An equivalent quantifier-free formula:\s*\n(.*?)\n\s*\n?=+\s+The End",
+                       re.S)
+
+
+def eliminate(formula, free, assume=sympy.true, timeout_s: float = 30.0) -> tuple:
+    """``forall (the other symbols). formula`` as a quantifier-free formula in the symbols
+    ``free`` (valid where ``assume`` holds, QEPCAD's ``assume``): ("ok", sympy formula) or
+    ("unknown", reason).  Exact: QEPCAD's solution formula, its polynomials read back with
+    rational coefficients; an answer it cannot give in Tarski form (``_root_``) is unknown."""
+    b = _binary()
+    if b is None or not os.access(b, os.X_OK):
+        return ("unknown", "qepcad is not installed")
+    out = contained_call(_eliminate, (formula, tuple(free), assume, timeout_s),
+                         timeout_s + GRACE_S)
+    if out[0] == "ok":
+        return out[1]
+    if out[0] == "timeout":
+        return ("unknown", f"timeout after {timeout_s:g}s (qepcad killed)")
+    return ("unknown", f"qepcad failed: {out[1]}")
+
+
+def elimination_input(formula, free, assume, projection: str | None = None) -> tuple[str, dict]:
+    """The QEPCAD session for ``forall bound: formula`` with ``free`` free (listed first)."""
+    bound = [v for v in variable_order(formula) if v not in free]
+    order = list(free) + bound
+    names = {v: f"v{i + 1}" for i, v in enumerate(order)}
+    prefix = "".join(f"(A {names[v]})" for v in bound)
+    lines = ["[ skverify ]", "(" + ",".join(names[v] for v in order) + ")", str(len(free)),
+             f"{prefix}{to_qepcad(formula, names)}."]
+    if assume is not sympy.true:
+        lines.append(f"assume {to_qepcad(assume, names)}")
+    if projection is not None and len(order) > 1:
+        lines.append("proj-operator (" + ",".join([projection] * (len(order) - 1)) + ")")
+    lines += ["go", "go", "go", "go", "quit"]
+    return "\n".join(lines) + "\n", names
+
+
+def _eliminate(formula, free, assume, timeout_s: float) -> tuple:
+    """The elimination itself (in a contained child)."""
+    try:
+        f = _atoms_to_polys(purify(formula)[0])
+        a = _atoms_to_polys(purify(assume)[0]) if assume is not sympy.true else assume
+    except Unsupported as exc:
+        return ("unknown", f"unsupported: {exc}")
+    if f is sympy.true or f is sympy.false:
+        return ("ok", f)
+    free = [v for v in free if v in f.free_symbols]   # none: a closed formula, decided
+    deadline = time.monotonic() + timeout_s
+    projection = None
+    while True:
+        if not free:
+            text, names = qepcad_input(sympy.Not(f), variable_order(sympy.Not(f)), projection)
+        else:
+            text, names = elimination_input(f, free, a, projection)
+        ok, out = _run(_binary(), text, max(0.1, deadline - time.monotonic()))
+        if not ok:
+            return ("unknown", out)
+        if projection is None and _NOT_WELL_ORIENTED in out and deadline > time.monotonic():
+            projection = "h"
+            continue
+        break
+    failure = next((x for x in _FAILURES if x in out), None)
+    if failure is not None:
+        line = next(ln for ln in out.splitlines() if failure in ln)
+        return ("unknown", f"qepcad: {line.strip()}")
+    if not free:
+        m = _ANSWER.search(out)
+        answer = m.group(1).strip() if m else ""
+        return ("ok", sympy.true) if answer == "FALSE" else ("ok", sympy.false) \
+            if answer == "TRUE" else ("unknown", f"qepcad answered {answer!r}")
+    m = _SOLUTION.search(out)
+    if m is None:
+        return ("unknown", "qepcad gave no solution formula (output not understood)")
+    try:
+        return ("ok", parse_solution(m.group(1), {n: v for v, n in names.items()}))
+    except ValueError as exc:
+        return ("unknown", f"qepcad's solution formula not read: {exc}")
+
+
+_SOL_TOKEN = re.compile(r"\s*(/\\|\\/|==>|<==>|<=|>=|/=|[\[\]~<>=]|TRUE|FALSE|[^\[\]~<>=/\\]+)")
+_SOL_REL = {"=": sympy.Eq, "/=": sympy.Ne, "<": sympy.Lt, ">": sympy.Gt, "<=": sympy.Le,
+            ">=": sympy.Ge}
+
+
+def parse_solution(text: str, symbols: dict):
+    """QEPCAD's solution formula (``v1 > 0 /\\ v1^2 - 2 <= 0``, ``[ ... ] \\/ [ ... ]``, ``~``,
+    ``TRUE``/``FALSE``) -> a sympy formula over ``symbols`` (name -> symbol)."""
+    text = " ".join(text.split())
+    if "_root_" in text:
+        raise ValueError("an extended Tarski formula (_root_)")
+    tokens, pos = [], 0
+    while pos < len(text):
+        m = _SOL_TOKEN.match(text, pos)
+        if m is None or m.end() == pos:
+            raise ValueError(f"unexpected text at {text[pos:pos + 20]!r}")
+        tok = m.group(1).strip()
+        if tok:
+            tokens.append(tok)
+        pos = m.end()
+    value, rest = _sol_or(tokens, symbols)
+    if rest:
+        raise ValueError(f"trailing {' '.join(rest)!r}")
+    return value
+
+
+def _sol_or(tokens, symbols):
+    left, rest = _sol_and(tokens, symbols)
+    parts = [left]
+    while rest and rest[0] == "\\/":
+        nxt, rest = _sol_and(rest[1:], symbols)
+        parts.append(nxt)
+    return sympy.Or(*parts), rest
+
+
+def _sol_and(tokens, symbols):
+    left, rest = _sol_unary(tokens, symbols)
+    parts = [left]
+    while rest and rest[0] == "/\\":
+        nxt, rest = _sol_unary(rest[1:], symbols)
+        parts.append(nxt)
+    return sympy.And(*parts), rest
+
+
+def _sol_unary(tokens, symbols):
+    if not tokens:
+        raise ValueError("unexpected end")
+    head = tokens[0]
+    if head == "~":
+        inner, rest = _sol_unary(tokens[1:], symbols)
+        return sympy.Not(inner), rest
+    if head == "[":
+        inner, rest = _sol_or(tokens[1:], symbols)
+        if not rest or rest[0] != "]":
+            raise ValueError("unbalanced [")
+        return inner, rest[1:]
+    if head in ("TRUE", "FALSE"):
+        return (sympy.true if head == "TRUE" else sympy.false), tokens[1:]
+    if len(tokens) < 3 or tokens[1] not in _SOL_REL:
+        raise ValueError(f"not a comparison at {' '.join(tokens[:3])!r}")
+    lhs = _parse_poly(head, symbols)
+    rhs = _parse_poly(tokens[2], symbols)
+    return _SOL_REL[tokens[1]](lhs, rhs), tokens[3:]
