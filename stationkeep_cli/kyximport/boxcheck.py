@@ -62,8 +62,15 @@ def invariant_candidates(req: CandidateRequest, problem: BoxProblem,
     if hints and problem.cut_hints:
         add("dC/diffInvariant in the tactic (cuts in order, then the goal)",
             sympy.And(*problem.cut_hints, *then))
-    if req.loop_invariants:
-        add("the invariant of the loop around the ODE", req.loop_invariants[0])
+        if len(problem.cut_hints) > 1:
+            for h in problem.cut_hints:
+                add("one dC/diffInvariant of the tactic, then the goal", sympy.And(h, *then))
+    outer = req.loop_invariants[:1]
+    if outer:
+        add("the invariant of the loop around the ODE", outer[0])
+    if req.tests:
+        add("the tests before the ODE & the loop invariant (guess)",
+            sympy.And(*req.tests, *(outer or then)), False)
     add("the goal after the ODE (guess)", goal, False)
     if req.node.domain is not sympy.true and goal is not None:
         add("the domain & the goal (guess)", sympy.And(req.node.domain, goal), False)

@@ -62,6 +62,7 @@ __all__ = ["Assign", "AssignAny", "Test", "Seq", "Choice", "Loop", "Evolve", "Bo
            "refutation_plan", "Candidate", "CandidateRequest", "drive_program"]
 
 MAX_QUESTIONS = 400        # premises one proof may ask; beyond that the rest are unknown
+MAX_UNKNOWN = 4            # premises that ended unknown (time limits) before the rest are not asked
 
 
 # ------------------------------------------------------------------------------ programs
@@ -238,6 +239,7 @@ class CandidateRequest:
     goal: Boolean | None
     loop_invariants: tuple
     precondition: Boolean
+    tests: tuple = ()         # first-order tests on the way to the node that still hold
 
 
 @dataclass
@@ -292,9 +294,18 @@ class _State:
 class _Where:
     path: str                 # e.g. "&1.++2.loop1"
     loops: tuple = ()         # invariants of the enclosing loops, innermost first
+    tests: tuple = ()         # first-order tests passed that still hold of the variables
 
     def sub(self, part: str) -> "_Where":
         return replace(self, path=f"{self.path}.{part}" if self.path else part)
+
+    def test(self, cond) -> "_Where":
+        return replace(self, tests=self.tests + (cond,)) if is_first_order(cond) else self
+
+    def changed(self, variables) -> "_Where":
+        """Forget the tests about ``variables`` (they were assigned or evolved)."""
+        keep = tuple(c for c in self.tests if not (c.free_symbols & set(variables)))
+        return replace(self, tests=keep) if len(keep) != len(self.tests) else self
 
 
 class _Prover:
@@ -310,6 +321,7 @@ class _Prover:
         self.deadline = deadline
         self.counter = itertools.count(1)
         self.asked = 0
+        self.unknowns = 0
         self.solutions: dict = {}
 
     def fresh(self, var) -> sympy.Symbol:
@@ -321,8 +333,8 @@ class _Prover:
         return st
 
     def out_of_budget(self) -> bool:
-        return self.asked >= MAX_QUESTIONS or (self.deadline is not None
-                                               and time.monotonic() > self.deadline)
+        return (self.asked >= MAX_QUESTIONS or self.unknowns >= MAX_UNKNOWN
+                or (self.deadline is not None and time.monotonic() > self.deadline))
 
     # -- premises -----------------------------------------------------------------------
     def obligation(self, oid: str, formula, description: str) -> Obligation:
@@ -342,6 +354,7 @@ class _Prover:
         (r,) = yield [ob]
         if r.verdict is Verdict.PROVED:
             return ProofOutcome(True)
+        self.unknowns += r.verdict is Verdict.UNKNOWN
         why = r.reason.strip().splitlines()[-1] if r.reason and r.reason.strip() else ""
         if r.counterexample:
             why = "fails at " + ", ".join(f"{k}={v}" for k, v in r.counterexample.items())
@@ -405,10 +418,13 @@ class _Prover:
                 stack = list(p.parts) + stack
             elif isinstance(p, Assign):
                 st = st.set(p.var, st.of(p.expr))
+                where = where.changed({p.var})
             elif isinstance(p, AssignAny):
                 st = st.set(p.var, self.fresh(p.var))
+                where = where.changed({p.var})
             elif isinstance(p, Test):
                 st = self.assume(st, p.cond)
+                where = where.test(p.cond)
             elif isinstance(p, Choice):
                 outs = yield from parallel([self.execute(st, [b] + stack, goal,
                                                          where.sub(f"++{i + 1}"))
@@ -425,7 +441,7 @@ class _Prover:
     # -- loops ----------------------------------------------------------------------------
     def request(self, kind, node, stack, goal, where) -> CandidateRequest:
         target = discrete_wp(stack, goal) if is_first_order(goal) else None
-        return CandidateRequest(kind, node, target, where.loops, self.precondition)
+        return CandidateRequest(kind, node, target, where.loops, self.precondition, where.tests)
 
     def loop(self, st: _State, node: Loop, stack: list, goal, where: _Where):
         """Sub-plan: loop induction, one candidate after the other."""
@@ -436,9 +452,9 @@ class _Prover:
             if self.out_of_budget():
                 unknown = True
                 break
-            w = where.sub(f"loop{k}")
+            w = where.sub(f"loop{k}").changed(bv)
             J = cand.formula
-            inner = replace(w, loops=(J,) + where.loops)
+            inner = replace(w, loops=(J,) + where.loops, tests=())
             s1 = self.havoc(st, bv)
             s2 = self.havoc(st, bv)
             outs = yield from parallel([
@@ -522,7 +538,7 @@ class _Prover:
         outs = yield from parallel([
             self.first_order(st.assume(st.of(node.domain)), J, w, "ode", "init"),
             self.ask_invariance(q, w),
-            self.execute(after.assume(inv, dom), stack, goal, w.sub("then"))])
+            self.execute(after.assume(inv, dom), stack, goal, w.sub("then").changed(xs))])
         res = ProofOutcome.all_of(outs)
         if res.proved:
             rule = outs[1].rules[0] if outs[1].rules else "invariant"
@@ -536,6 +552,7 @@ class _Prover:
         (a,) = yield [q]
         if a.proved:
             return ProofOutcome(True, rules=[a.rule])
+        self.unknowns += a.unknown
         return ProofOutcome(False, [f"{w.path}/ode/invariance: {a.reason}"], a.unknown)
 
     def solve(self, st: _State, node: Evolve, stack: list, goal, w: _Where):
@@ -550,7 +567,7 @@ class _Prover:
             after = after.set(x, sol[x].xreplace(start))
         after = after.assume(sympy.Ge(t, 0), st.of(node.domain), after.of(node.domain),
                              exact=False)
-        res = yield from self.execute(after, stack, goal, w.sub("solve"))
+        res = yield from self.execute(after, stack, goal, w.sub("solve").changed(node.variables))
         if res.proved:
             res.rules.insert(0, "ODE solved (polynomial closed form)")
         return res
