@@ -29,6 +29,7 @@ from ..obligations.transfer import derived_relations
 from ..spec.formula import to_infix
 from .claims import ClaimResult, ClaimVerdict, fixed_attempts
 from .invariance import MAX_DEGREE, ODE, Attempt, degree_bound, invariance_plan
+from .hybrid_runs import jumping_refutation
 from .plans import parallel
 from .transfer import coherence_transfer, links_verdict, transferred_safety
 
@@ -37,6 +38,10 @@ __all__ = ["model_plan", "claim_ids", "select", "interrupted_claims", "REFUTATIO
 # a search for a counterexample is given at most this long per obligation (it is evidence of
 # falsity, never a premise of a proof: when it runs out the claim is just not proved)
 REFUTATION_SECONDS = 5.0
+# the searches for a violating run of one flow and for a run that jumps (runs.py,
+# hybrid_runs.py): wall-clock budgets, evidence only
+RUN_SEARCH_SECONDS = 2.0
+JUMP_SEARCH_SECONDS = 5.0
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -128,7 +133,23 @@ def coherence_plan(model: HybridModel) -> Generator:
                        attempts, reason=why, line=line, proofs=proofs)
 
 
+def _invariant_text(prop: SafetyProperty) -> str:
+    if prop.mode_invariants is None:
+        return to_infix(prop.invariant)
+    return ", ".join(f"{m}: {to_infix(f)}" for m, f in prop.mode_invariants.items())
+
+
+def _no_invariant(model: HybridModel, prop: SafetyProperty, depends: tuple) -> ClaimResult:
+    """A safety claim whose spec gives no invariant (none generated yet): unknown."""
+    return ClaimResult(id=f"safety/{prop.name}", kind="safety",
+                       statement=safety_theorem(model, prop).statement,
+                       verdict=ClaimVerdict.UNKNOWN, method="-", reason="no invariant given",
+                       depends=depends, line=model.spec.line("safety", prop.name))
+
+
 def safety_plan(model: HybridModel, prop: SafetyProperty, depends: tuple) -> Generator:
+    if prop.invariant is None:
+        return _no_invariant(model, prop, depends)
     C = model.coherence
     base = f"safety/{prop.name}"
     line = model.spec.line("safety", prop.name, "invariant")
@@ -137,14 +158,14 @@ def safety_plan(model: HybridModel, prop: SafetyProperty, depends: tuple) -> Gen
     plans = [_batch(premises)]
     for m in model.modes.values():
         plans.append(invariance_plan(
-            _mode_ode(model, m, sympy.And(m.domain, C), with_coherence=True), prop.invariant,
-            prefix=f"{base}/{m.name}",
+            _mode_ode(model, m, sympy.And(m.domain, C), with_coherence=True),
+            prop.invariant_of(m.name), prefix=f"{base}/{m.name}",
             provenance=Provenance("safety", lemma=prop.name, mode=m.name, line=line),
             method=prop.method))
     results, *outcomes = yield from parallel(plans)
     proofs = dict(zip(model.modes, outcomes))
     attempts = fixed_attempts(premises, results) + [a for o in outcomes for a in o.attempts]
-    method = f"loop invariant {to_infix(prop.invariant)}; " + _modes_text(proofs)
+    method = f"loop invariant {_invariant_text(prop)}; " + _modes_text(proofs)
     note = transfer_note(model)
     common = dict(id=base, kind="safety", statement=theorem.statement, depends=depends,
                   line=model.spec.line("safety", prop.name), proofs=proofs,
@@ -153,11 +174,17 @@ def safety_plan(model: HybridModel, prop: SafetyProperty, depends: tuple) -> Gen
         return ClaimResult(verdict=ClaimVerdict.PROVED, method=method, attempts=attempts, **common)
     # the proof failed: is the claim false?
     # a mode where the invariant is proved cannot leave post from init when init and post are
-    # proved too: only the other modes are searched for a violating run
+    # proved too: only the other (initial) modes are searched for a violating run of one flow
     premises_ok = all(r.verdict is Verdict.PROVED for r in results)
-    suspects = [m for m, o in proofs.items() if not (o.proved and premises_ok)]
+    suspects = [m for m, o in proofs.items() if not (o.proved and premises_ok)
+                and m in model.initial_modes]
     refutations, hit, run = yield from _refute_safety(model, prop, base, suspects)
     attempts += refutations
+    if hit is None and not (run is not None and run.certified) and model.transitions:
+        jumping, jrun = yield from jumping_refutation(
+            model, prop, base, seconds=JUMP_SEARCH_SECONDS, time_limit=REFUTATION_SECONDS)
+        attempts += jumping
+        run = jrun if jrun is not None and (jrun.certified or run is None) else run
     if hit is not None:
         att, when, why = hit
         att.used = True
@@ -228,7 +255,8 @@ def _refute_safety(model: HybridModel, prop: SafetyProperty, base: str,
     return attempts, None, (_violating_run(model, prop, modes) if small else None)
 
 
-def _violating_run(model: HybridModel, prop: SafetyProperty, modes: list, seconds: float = 2.0):
+def _violating_run(model: HybridModel, prop: SafetyProperty, modes: list,
+                   seconds: float | None = None):
     """A run of one mode from an initial state that violates post (runs.py): certified exactly
     through a closed-form solution, or seen in a seeded simulation (evidence only)."""
     import time
@@ -236,7 +264,7 @@ def _violating_run(model: HybridModel, prop: SafetyProperty, modes: list, second
     from .runs import violating_run
     gens = tuple(model.state) + tuple(model.constants)
     start = sympy.And(model.constant_facts, model.coherence, prop.init)
-    deadline = time.monotonic() + seconds
+    deadline = time.monotonic() + (RUN_SEARCH_SECONDS if seconds is None else seconds)
     witness = None
     for m in (model.modes[n] for n in modes):
         try:

@@ -564,6 +564,12 @@ def _read_reset(spec: Spec, raw, variables, ctx_all, polynomial, *path, what) ->
             reset[v.symbol] = None
             continue
         term = parse_term(text, ctx_all(f"reset of {xname} in {what}", *path, xname))
+        early = sorted(x.name for x in term.free_symbols if x in reset)
+        if early:
+            raise spec.error(f"the reset of '{xname}' in {what} reads '{early[0]}', which this "
+                             f"reset sets before it: list '{xname}' first (every value is "
+                             f"computed from the state before the jump, and dL assigns them "
+                             f"in the order written)", *path, xname)
         reset[v.symbol] = polynomial(term, *path, xname, what=f"the reset of {xname} in {what}")
     return reset
 

@@ -174,3 +174,104 @@ safety:
 """
     c = claims(spec)["coherence"]
     assert c.verdict is ClaimVerdict.PROVED and c.proofs["only"].rule == "dW"
+
+
+# -- transitions (issue 13) ---------------------------------------------------------------------
+
+BALL = """\
+name: ball
+constants:
+  g: {assume: g > 0}
+  c: {assume: 0 <= c & c <= 1}
+  H: {assume: H >= 0}
+variables: {h: {}, v: {}}
+dynamics: {h: v, v: -g}
+modes:
+  fall:
+    domain: h >= 0
+    transitions:
+      - {to: fall, guard: h = 0 & v <= 0, reset: {v: -c*v}}
+initial_mode: fall
+safety:
+  low:
+    init: h = H & v = 0
+    invariant: 2*g*h <= 2*g*H - v^2 & h >= 0
+    post: h <= H
+"""
+
+
+def test_a_transition_gives_a_jump_obligation_with_the_reset_substituted():
+    model, res = check(BALL)
+    assert list(res) == ["safety/low/init", "safety/low/fall->fall/jump", "safety/low/post"]
+    ob, r = res["safety/low/fall->fall/jump"]
+    g, c, H, h, v = (model.symbols[n] for n in "gcHhv")
+    assert ob.formula.args[0] == sympy.And(h >= 0, 2 * g * h <= 2 * g * H - v ** 2,
+                                           sympy.Eq(h, 0), v <= 0)
+    assert ob.formula.args[1] == sympy.And(2 * g * h <= 2 * g * H - c ** 2 * v ** 2, h >= 0)
+    assert ob.context == model.constant_facts and r.verdict is Verdict.PROVED
+    assert ob.provenance.line == 12          # the transition's line
+    # with c up to 2 the same premise fails, at a state the counterexample names exactly
+    model, res = check(mutate(BALL, "c <= 1", "c <= 2"))
+    _refuted(res, "safety/low/fall->fall/jump")
+
+
+def test_the_statement_is_the_dl_encoding_with_the_mode_variable():
+    from stationkeep_cli.obligations import build_theorems
+    model = build_model(load_spec_text(BALL, "ball.yaml"))
+    (theorem,) = build_theorems(model)
+    assert theorem.statement.startswith("h = H & v = 0 & q = fall -> [")
+    assert "{?q = fall; {h' = v, v' = -g & h >= 0}}" in theorem.statement
+    assert "{?q = fall & h = 0 & v <= 0; v := -c*v; q := fall} ++ ?true" in theorem.statement
+
+
+NONDET = """\
+name: nondet
+variables: {x: {}, y: {discrete: true}}
+dynamics: {x: -x}
+modes:
+  a:
+    domain: "true"
+    transitions:
+      - {to: b, guard: x <= 1, reset: {y: '*'}}
+      - {to: b, guard: x >= 2, reset: {y: 0}}
+  b: {domain: "true"}
+safety:
+  p:
+    init: x = 0 & y = 0
+    invariant: {a: y = 0, b: y <= 1}
+    post: y <= 1
+"""
+
+
+def test_a_nondeterministic_reset_is_for_all_values_and_ids_count_repeated_jumps():
+    model, res = check(NONDET)
+    assert "safety/p/a->b/jump" in res and "safety/p/a->b/jump2" in res
+    ob, r = res["safety/p/a->b/jump"]
+    any_y = sympy.Symbol("y_any", real=True)
+    assert ob.formula.args[1] == (any_y <= 1)     # free: universally quantified
+    assert r.verdict is Verdict.REFUTED             # y := '*' may exceed 1
+    assert res["safety/p/a->b/jump2"][1].verdict is Verdict.PROVED
+    # init goes to the invariant of every initial mode (no initial_mode: a and b)
+    init, _ = res["safety/p/init"]
+    y = model.symbols["y"]
+    assert init.formula.args[1] == sympy.And(sympy.Eq(y, 0), y <= 1)
+    # post from the disjunction of the modes' invariants
+    assert res["safety/p/post"][0].formula.args[0] == sympy.Or(sympy.Eq(y, 0), y <= 1)
+
+
+def test_per_mode_invariants_without_transitions_check_every_switch():
+    text = mutate(NONDET, "    transitions:\n      - {to: b, guard: x <= 1, reset: {y: '*'}}\n"
+                  "      - {to: b, guard: x >= 2, reset: {y: 0}}\n", "")
+    model, res = check(text)
+    assert not model.has_transitions
+    assert {"safety/p/a->b/jump", "safety/p/b->a/jump"} <= set(res)
+    assert res["safety/p/a->b/jump"][1].verdict is Verdict.PROVED     # y = 0 -> y <= 1
+    assert res["safety/p/b->a/jump"][1].verdict is Verdict.REFUTED    # y <= 1 -/-> y = 0
+
+
+def test_a_spec_without_an_invariant_has_no_premises_and_an_unknown_claim():
+    text = mutate(BALL, "    invariant: 2*g*h <= 2*g*H - v^2 & h >= 0\n", "")
+    model, res = check(text)
+    assert not any(k.startswith("safety/") for k in res)
+    c = claims(text)["safety/low"]
+    assert c.verdict is ClaimVerdict.UNKNOWN and c.reason == "no invariant given"
