@@ -224,21 +224,6 @@ CASES += [
          note="a reset y := '*' gives y any value: its fresh symbol is universally quantified"),
 ]
 
-# -- a transition's premise (issue 13): inv_from & domain & guard -> inv_to[reset] -------------
-# the bouncing ball (x: velocity, h: height, g: gravity, d: the initial height H, u: the
-# restitution c), its bounce v := -c*v at h = 0
-CASES += [
-    Case("jump-bounce", "h >= 0 & 2*g*h <= 2*g*d - x^2 & h >= 0 & h = 0 & x <= 0 -> "
-         "h >= 0 & 2*g*h <= 2*g*d - u^2*x^2", True, "implication",
-         context="g > 0 & 0 <= u & u <= 1 & d >= 0", note="c^2 <= 1 keeps the energy"),
-    Case("jump-bounce-gains", "h >= 0 & 2*g*h <= 2*g*d - x^2 & h >= 0 & h = 0 & x <= 0 -> "
-         "h >= 0 & 2*g*h <= 2*g*d - u^2*x^2", False, "implication",
-         context="g > 0 & 0 <= u & u <= 2 & d >= 0",
-         note="c > 1 with v^2 = 2*g*H > 0 (e.g. g = 1, H = 1/2, v = -1, c = 2)"),
-    Case("jump-any-value", "x <= 1 -> y <= 1", False, "implication",
-         note="a reset y := '*' gives y any value: its fresh symbol is universally quantified"),
-]
-
 KINDS = sorted({c.kind for c in CASES})
 
 
@@ -299,38 +284,6 @@ reachability:
   chain: [{region: A, lemma: go, next: B}]
   goal: B
 """
-
-# -- safety claims of specs with transitions (issue 13): the verdict skverify must give ------------
-@dataclass(frozen=True)
-class HybridCase:
-    name: str
-    text: str
-    claim: str
-    verdict: str                # "proved" or "false" (a jumping run, certified exactly)
-    note: str = ""
-
-
-def _model_text(name: str, *edits) -> str:
-    from stationkeep_cli.resources import data_dir
-    text = data_dir("models").joinpath(name).read_text(encoding="utf-8")
-    for old, new in edits:
-        assert old in text, old
-        text = text.replace(old, new, 1)
-    return text
-
-
-HYBRID_CASES = [
-    HybridCase("bouncing-ball", _model_text("bouncing_ball.yaml"), "safety/below_start",
-               "proved", note="energy 2*g*h + v^2 never grows: c^2 <= 1 at each bounce"),
-    HybridCase("bouncing-ball-gains", _model_text(
-        "bouncing_ball.yaml", ("0 <= c & c <= 1", "0 <= c & c <= 2")), "safety/below_start",
-        "false", note="with c = 2 the ball rises above H after the first bounce"),
-    HybridCase("sampled-controller", _model_text("sampled_controller.yaml"), "safety/bounded",
-               "proved", note="the sampled u = -k*x keeps x in [-1, 1] between samples"),
-    HybridCase("sampled-controller-gain", _model_text(
-        "sampled_controller.yaml", ("0 < k & k <= 2", "0 < k & k <= 3")),
-        "safety/bounded", "false", note="k = 3 overshoots: x = 1 - 3*T*x ... leaves [-1, 1]"),
-]
 
 # -- safety claims of specs with transitions (issue 13): the verdict skverify must give ------------
 @dataclass(frozen=True)
