@@ -21,7 +21,7 @@ from ..errors import InternalCheckError, Unsupported
 from ..kyx import ast as A
 from ..spec.model import HybridModel
 from ..obligation import Obligation
-from .common import is_real_arithmetic, kyx_names
+from .common import formula_names, is_real_arithmetic, kyx_names
 from .hybrid import entry_layout
 from .safety import safety_entry_name
 
@@ -131,7 +131,12 @@ def compare_with_obligations(filename: str, archive: A.Archive, model: HybridMod
 
     for entry in archive.entries:
         if entry.name in by_id:
-            got = formula(entry.name, entry.problem)
+            # the Lemma's own names: the renderer's, and those of fresh symbols ('*' resets)
+            own = {k: s for s, k in formula_names(by_id[entry.name].closed_formula, names).items()}
+            try:
+                got = formula_to_sympy(entry.problem, own, strict=True)
+            except Unsupported as exc:
+                fail(entry.name, f"cannot translate back: {exc}")
             if not _same(got, by_id[entry.name].closed_formula):
                 fail(entry.name, "Problem differs from the obligation checked locally")
             continue

@@ -6,8 +6,9 @@ encoding with a mode variable q (mode number i: q = i, in spec order from 1),
 (obligations/safety.program_text prints the same program with mode names), its loop invariant
 ``facts & (q = 1 | ... | q = n) & (q = 1 -> J_1) & ... `` (J_m the mode's invariant with the cut
 coherence equations) and the tactic: ``loop``; Init and Post by QE; Step: ``composeb`` and
-``MR`` to the states after the flow (each mode's invariant and domain), then per mode the test
-and the ODE rule that proved it there (render/safety.mode_tactic), and per transition its test,
+``MR`` to the states after the flow (each mode's invariant and domain), then per mode the test,
+``MR`` to J_m & Q_m, ``dC(J_m)`` (Use: dW; QE) and the ODE rule that proved J_m there
+(render/safety.mode_tactic), and per transition its test,
 its assignments (``assignb``; ``randomb; allR`` for ``*``) and QE (the jump obligation).
 """
 from __future__ import annotations
@@ -83,8 +84,10 @@ def hybrid_layout(model: HybridModel, prop: SafetyProperty, names: Mapping,
         modes.append({"name": m.name, "number": number[m.name], "ode": ode,
                       "domain": formula_text(domain, names), "domain_formula": domain})
         tac = mode_tactic(proofs.get(m.name), cut, names)
-        flows.append(f'composeb(1); testb(1); implyR(1); MR("{formula_text(sympy.And(inv, domain), names)}", 1); '
-                     f'<( boxAnd(1); andR(1); <( {tac}, dW(1); QE ), QE )')
+        # [f & Q](J & Q): cut J into the domain (Use: dW; QE), Show: [f & Q] J by its rule
+        flows.append(f'composeb(1); testb(1); implyR(1); '
+                     f'MR("{formula_text(sympy.And(inv, domain), names)}", 1); <( '
+                     f'dC("{formula_text(inv, names)}", 1); <( dW(1); QE, {tac} ), QE )')
         after.append((number[m.name], sympy.And(inv, domain)))
     jumps, jump_tactics = [], []
     for t in hybrid_steps(model, prop):

@@ -72,9 +72,6 @@ def test_generate_renders_the_automaton_and_its_jump_lemma(tmp_path):
     assert "randomb(1); allR(1)" in tactic and "assignb(1)" in tactic and "dI(1)" in tactic
     names = {e.name for e in archive.entries}
     assert "safety/below_start/fall->fall/jump" in names
-    jump = next(e for e in archive.entries if e.name == "safety/below_start/fall->fall/jump")
-    assert "nany" not in str(jump.problem) or True
-    # a model without transitions keeps its archive (checked on the models in the report)
 
 
 def test_a_renderer_that_drops_a_reset_never_ships():
@@ -88,3 +85,48 @@ def test_a_renderer_that_drops_a_reset_never_ships():
     wrong_guard = text.replace("?h = 0 & q = 1 & v <= 0;", "?h = 0 & q = 1;", 1)
     with pytest.raises(InternalCheckError, match="test differs"):
         render.self_check("ball.kyx", wrong_guard, model, obligations)
+
+
+SAMPLED = """name: sampled
+constants:
+  T: {assume: T > 0}
+variables:
+  x: {}
+  t: {}
+  u: {discrete: true}
+dynamics:
+  x: u
+  t: 1
+modes:
+  run:
+    domain: t <= T
+    transitions:
+      - {to: run, guard: t = T & x >= 1, reset: {t: 0, u: -1}}
+      - {to: stop, guard: t = T & x < 1, reset: {t: 0, u: "*"}}
+  stop:
+    transitions: []
+initial_mode: run
+safety:
+  bounded:
+    init: x = 0 & t = 0 & u = 0
+    invariant: {run: x <= 1 & t >= 0 & (u = 0 | u = -1), stop: "u <= 1 | u >= 1"}
+    post: "true"
+"""
+
+
+def test_two_modes_per_mode_invariants_and_a_star_reset_render_and_check():
+    model = build_model(load_spec_text(SAMPLED, "sampled.yaml"))
+    obligations = build_obligations(model)
+    (text,) = render.render_archives(model, obligations).values()
+    render.self_check("sampled.kyx", text, model, obligations)
+    assert "{?q = 1; { x' = u, t' = 1 & t <= T }}" in text
+    assert "++ {?q = 2; { x' = u, t' = 1 & true }}" in text
+    assert "{?q = 1 & t = T & x < 1; t := 0; u := *; q := 2;}" in text
+    loop = next(ln for ln in text.splitlines() if "loop(" in ln)
+    assert "(q = 1 -> t >= 0 & x <= 1 & (u = -1 | u = 0))" in loop
+    assert "(q = 2 -> u" in loop and "(q = 1 | q = 2)" in loop
+    # the '*' value of u is a fresh variable of the jump's Lemma, named for KeYmaera X
+    archive = parse_archive(text)
+    jump = next(e for e in archive.entries if e.name == "safety/bounded/run->stop/jump")
+    assert "uany" in text and "u_any" not in text
+    assert jump.kind == "Lemma"
