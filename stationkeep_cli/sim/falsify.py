@@ -311,7 +311,8 @@ def _falsify_invariant(model, claim, starts, opts, sim_spec, base) -> ClaimResul
     if early:
         one = early == 1
         notes.append(f"{early} run{'' if one else 's'} ended before t={sim_spec.falsify_until:g} "
-                     f"(blow-up or no mode can flow); {'it was' if one else 'they were'} checked "
+                     f"(blow-up, a Zeno run or no mode can flow); "
+                     f"{'it was' if one else 'they were'} checked "
                      f"up to where {'it' if one else 'they'} ended")
     return ClaimResult(claim, len(starts), len(starts), count, first, 0.0, notes, None, early)
 

@@ -499,7 +499,8 @@ def _simulation_sample(model, raw, base, consts) -> dict:
         if not isinstance(rs, dict):
             raise spec.error("simulation.sample must map variables to intervals", *P, "sample")
         for name, text in rs.items():
-            symbolic = [c.name for c in model.constants.values() if c.value is None]
+            # a constant's interval is where the falsifier samples it when it is symbolic
+            symbolic = [c.name for c in model.constants.values()]
             if name not in {v.name for v in base} | set(symbolic):
                 raise spec.error(f"simulation.sample: '{name}' is not a variable without "
                                  f"'abstracts' ({', '.join(v.name for v in base)}) or a "
