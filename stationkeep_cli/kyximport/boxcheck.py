@@ -17,7 +17,7 @@ import sympy
 from ..backends.base import Result, Verdict, format_value
 from ..obligation import Obligation, Provenance
 from ..prove.programs import (Candidate, CandidateRequest, InvarianceAnswer,
-                              InvarianceQuestion, proof_plan, refutation_plan)
+                              InvarianceQuestion, RunQuestion, proof_plan, refutation_plan)
 from ..spec.formula import to_infix
 from .convert import BoxProblem
 from .runner import Task, TaskFailed, parallel
@@ -79,19 +79,25 @@ def invariant_candidates(req: CandidateRequest, problem: BoxProblem,
     return out
 
 
-def _as_tasks(plan, backend: str, timeout: float):
-    """Sub-plan: ``plan``'s questions (obligations, invariance questions) as worker tasks."""
+def _as_tasks(plan, backend: str, timeout: float, names: dict | None = None):
+    """Sub-plan: ``plan``'s questions (obligations, invariance and run questions) as worker
+    tasks."""
     try:
         batch = next(plan)
         while True:
-            tasks = [_task(q, backend, timeout) for q in batch]
+            tasks = [_task(q, backend, timeout, names or {}) for q in batch]
             values = yield tasks
             batch = plan.send([_answer(q, v) for q, v in zip(batch, values)])
     except StopIteration as stop:
         return stop.value
 
 
-def _task(q, backend: str, timeout: float) -> Task:
+def _task(q, backend: str, timeout: float, names: dict) -> Task:
+    if isinstance(q, RunQuestion):
+        return Task("stationkeep_cli.kyximport.tasks:violating_run",
+                    (q.id, q.provenance, dict(q.field), q.gens, q.start, q.domain, q.post,
+                     {s: names.get(s, s.name) for s in q.gens}, backend, timeout),
+                    1.5 * timeout, label=q.id, on_timeout=lambda limit: None)
     if isinstance(q, Obligation):
         return Task("stationkeep_cli.kyximport.tasks:check", (q, backend, timeout), timeout,
                     label=q.id)
@@ -102,6 +108,8 @@ def _task(q, backend: str, timeout: float) -> Task:
 
 
 def _answer(q, v):
+    if isinstance(q, RunQuestion):
+        return None if isinstance(v, TaskFailed) else v
     if isinstance(q, InvarianceQuestion):
         if isinstance(v, TaskFailed):
             return InvarianceAnswer(False, reason=f"invariance search: {v.kind}",
@@ -139,10 +147,21 @@ def plan_box_entry(problem: BoxProblem, *, backend: str = "z3", timeout: float =
     refute = refutation_plan(problem.problem, name=problem.spec_name, provenance=prov, text=text)
     proved, refuted = yield from parallel([_as_tasks(proof, backend, timeout),
                                            _as_tasks(refute, backend, timeout)])
+    if refuted is None and not proved.proved:
+        runs = refutation_plan(problem.problem, name=problem.spec_name, provenance=prov,
+                               text=text, runs=True)
+        refuted = yield from _as_tasks(runs, backend, timeout, names)
     backend_text = backend
     if refuted is not None and proved.proved:
         return Outcome(verdict="error", reason="internal: proved and refuted: "
                        + refuted.obligation.id, **base)
+    if refuted is not None and refuted.run is not None:
+        run = refuted.run
+        return Outcome(verdict="false", reason=f"a real counterexample run ({refuted.where}): "
+                       f"{run.reason}", counterexample={k: format_value(v) for k, v in
+                                                        run.state.items()},
+                       time=str(run.time), premise=f"{refuted.where}/run",
+                       backend=backend_text, **base)
     if refuted is not None:
         cex = {_dl(str(k), problem): format_value(v)
                for k, v in refuted.result.counterexample.items()}

@@ -59,7 +59,7 @@ from .plans import parallel
 __all__ = ["Assign", "AssignAny", "Test", "Seq", "Choice", "Loop", "Evolve", "Box",
            "Connective", "Forall", "InvarianceQuestion", "InvarianceAnswer", "ProofOutcome",
            "Refutation", "bound_variables", "discrete_wp", "is_first_order", "map_formulas", "proof_plan",
-           "refutation_plan", "Candidate", "CandidateRequest", "drive_program"]
+           "refutation_plan", "Candidate", "CandidateRequest", "drive_program", "RunQuestion"]
 
 MAX_QUESTIONS = 400        # premises one proof may ask; beyond that the rest are unknown
 MAX_UNKNOWN = 4            # premises that ended unknown (time limits) before the rest are not asked
@@ -212,6 +212,21 @@ class InvarianceQuestion:
 
 
 @dataclass(frozen=True)
+class RunQuestion:
+    """Is there a run of ``x' = field & domain`` from a state of ``start`` that violates
+    ``post``?  Answered by a ``prove.runs.RunCounterexample`` or None (all formulas over
+    ``gens``, the program variables)."""
+
+    id: str
+    field: tuple
+    gens: tuple
+    start: Boolean
+    domain: Boolean
+    post: Boolean
+    provenance: Provenance
+
+
+@dataclass(frozen=True)
 class InvarianceAnswer:
     proved: bool
     rule: str = ""
@@ -260,10 +275,13 @@ class ProofOutcome:
 
 @dataclass
 class Refutation:
-    """A real counterexample: the obligation, its exactly re-checked state."""
+    """A real counterexample: the obligation, its exactly re-checked state -- or a run
+    certified exactly by prove/runs.py (``run``: its RunCounterexample; ``obligation`` None)."""
 
-    obligation: Obligation
-    result: Result
+    obligation: Obligation | None
+    result: Result | None
+    run: object = None
+    where: str = ""
 
 
 # --------------------------------------------------------------------------- the state
@@ -323,9 +341,13 @@ class _Prover:
         self.asked = 0
         self.unknowns = 0
         self.solutions: dict = {}
+        self.fresh_symbols: set = set()
+        self.run_questions = 0
 
     def fresh(self, var) -> sympy.Symbol:
-        return sympy.Symbol(f"{var.name}__{next(self.counter)}", real=True)
+        s = sympy.Symbol(f"{var.name}__{next(self.counter)}", real=True)
+        self.fresh_symbols.add(s)
+        return s
 
     def havoc(self, st: _State, variables) -> _State:
         for x in sorted(variables, key=lambda s: s.name):
@@ -601,8 +623,17 @@ def _moved(f, st: _State, sub: dict, xs) -> sympy.Expr:
 
 # ------------------------------------------------------------------------------ refutation
 
+MAX_RUN_QUESTIONS = 4      # ODE runs a refutation may ask for
+
+
 class _Refuter(_Prover):
-    """The runs with loops repeated at most once and ODEs of duration 0."""
+    """The runs with loops repeated at most once and ODEs of duration 0; with ``runs``, also
+    the runs whose first ODE lasts longer (certified by prove/runs.py) when the state before
+    it is a plain description of the program variables."""
+
+    def __init__(self, *args, runs: bool = False, **kw):
+        super().__init__(*args, **kw)
+        self.with_runs = runs
 
     def counterexample(self, st: _State, f, where: _Where):
         """Sub-plan: a real counterexample to ``f`` in ``st``, or None."""
@@ -647,6 +678,10 @@ class _Refuter(_Prover):
             elif isinstance(p, Test):
                 st = self.assume(st, p.cond)
             elif isinstance(p, Evolve):
+                if self.with_runs:
+                    r = yield from self.ode_run(st, p, stack, goal, where)
+                    if r is not None:
+                        return r
                 st = st.assume(st.of(p.domain))          # the run of duration 0
             elif isinstance(p, (Choice, Loop)):
                 options = (list(p.branches) if isinstance(p, Choice)
@@ -657,6 +692,42 @@ class _Refuter(_Prover):
                         return r
                 return None
         return (yield from self.counterexample(st, goal, where))
+
+
+    def run_start(self, st: _State, variables: set):
+        """The states of ``variables`` the ODE may start in, as a formula over the program
+        variables: the path condition and the assigned values -- or None when that needs a
+        quantifier (a fresh symbol, or an overwritten variable the path condition mentions)."""
+        vals = {x: e for x, e in st.values if e != x}
+        cond = st.condition()
+        used = set(cond.free_symbols).union(*[vals.get(x, x).free_symbols
+                                              if hasattr(vals.get(x, x), "free_symbols")
+                                              else set() for x in variables])
+        if used & self.fresh_symbols or used & set(vals):
+            return None
+        eqs = [sympy.Eq(x, vals[x]) for x in sorted(variables & set(vals), key=lambda s: s.name)]
+        return sympy.And(cond, *eqs)
+
+    def ode_run(self, st: _State, node: Evolve, stack: list, goal, where: _Where):
+        """Sub-plan: a certified run of ``node`` from the current states to a violation of the
+        rest (a discrete rest, first-order goal), or None."""
+        post = discrete_wp(stack, goal) if is_first_order(goal) else None
+        if post is None or not st.exact or self.run_questions >= MAX_RUN_QUESTIONS:
+            return None
+        syms = set(post.free_symbols) | set(node.domain.free_symbols) | set(node.variables)
+        for _, f in node.field:
+            syms |= sympy.sympify(f).free_symbols
+        start = self.run_start(st, syms)
+        if start is None:
+            return None
+        self.run_questions += 1
+        gens = tuple(sorted(syms | start.free_symbols, key=lambda s: s.name))
+        q = RunQuestion(f"{self.name}/{where.path or 'top'}/run", node.field, gens, start,
+                        node.domain, post, replace(self.provenance, premise="refute-run"))
+        (run,) = yield [q]
+        if run is not None and getattr(run, "certified", False):
+            return Refutation(None, None, run, where.path or "top")
+        return None
 
 
 # ------------------------------------------------------------------------------ the plans
@@ -672,12 +743,14 @@ def proof_plan(problem, *, name: str, candidates: Callable, precondition=sympy.t
 
 
 def refutation_plan(problem, *, name: str, provenance: Provenance | None = None,
-                    text: Callable = str, deadline: float | None = None) -> Generator:
-    """A plan that looks for a real counterexample run of the discrete steps alone; returns a
-    :class:`Refutation` or None."""
+                    text: Callable = str, deadline: float | None = None,
+                    runs: bool = False) -> Generator:
+    """A plan that looks for a real counterexample run of the discrete steps alone (with
+    ``runs``: also runs whose first ODE has a positive duration, :class:`RunQuestion`);
+    returns a :class:`Refutation` or None."""
     prov = provenance or Provenance("kyx", lemma=name)
-    return _Refuter(name, lambda req: [], sympy.true, prov, text, deadline).counterexample(
-        _State(), problem, _Where(""))
+    return _Refuter(name, lambda req: [], sympy.true, prov, text, deadline,
+                    runs=runs).counterexample(_State(), problem, _Where(""))
 
 
 
@@ -697,6 +770,10 @@ def drive_program(plan: Generator, decider):
                                                 provenance=q.provenance), decider)
                     answers.append(InvarianceAnswer(out.proved, out.rule, out.failure_text(),
                                                     out.unknown))
+                elif isinstance(q, RunQuestion):
+                    from .runs import violating_run
+                    answers.append(violating_run(dict(q.field), q.gens, q.start, q.domain,
+                                                 q.post, deadline=time.monotonic() + 10))
                 else:
                     answers.append(decider.decide([q])[0])
             batch = plan.send(answers)

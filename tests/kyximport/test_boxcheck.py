@@ -46,6 +46,11 @@ Problem v >= 0 & B > 0 & x + v^2/(2*B) <= 10 -> [{x' = v, v' = -B & v >= 0}] x <
 End.
 
 ArchiveEntry "wrong invariant"
+ProgramVariables Real x, y, z, k; End.
+Problem x^2 + y^2 <= 1 & z = 0 -> [{ k := 1; {x' = -k*y, y' = k*x, z' = x^2 + y^2 - 1} }*@invariant(z = 5)] z <= 0 End.
+End.
+
+ArchiveEntry "false: wrong invariant"
 ProgramVariables Real x, v, a; End.
 Problem v >= 0 & x >= 0 -> [{ a := -1; {x' = v, v' = a} }*@invariant(x >= 0)] x >= 0 End.
 End.
@@ -54,6 +59,11 @@ ArchiveEntry "false: a reset that gains energy"
 Definitions Real c; End.
 ProgramVariables Real x, v; End.
 Problem x = 0 & v = -1 & 0 <= c & c <= 2 -> [{ v := -c*v; }*] v^2 <= 1 End.
+End.
+
+ArchiveEntry "false: a run of positive duration"
+ProgramVariables Real x, v, a, t; End.
+Problem x = 0 & v = 0 -> [{ a := 1; t := 0; {x' = v, v' = a, t' = 1 & t <= 2} }*] x <= 1 End.
 End.
 
 ArchiveEntry "unsupported: equivalence of modal formulas"
@@ -102,12 +112,20 @@ def test_false_entries_come_with_a_real_counterexample(outcomes):
     assert o.verdict == "false"
     c0 = sympy.Rational(o.counterexample["c"])
     assert 1 < c0 <= 2                     # one bounce with c > 1: v^2 = c^2 > 1
+    # x(t) = t^2/2 > 1 for t > sqrt(2), within t <= 2: certified exactly (prove/runs.py)
+    o = out["false: a run of positive duration"]
+    assert o.verdict == "false", o.reason
+    tau = sympy.Rational(o.time)
+    assert tau > sympy.sqrt(2) and tau <= 2 and o.counterexample["a"] == "1"
 
 
 def test_a_wrong_invariant_is_not_proved_and_not_false(outcomes):
-    # (the claim is false, but only a run of positive duration shows it: no exact refutation)
+    # true (x^2 + y^2 <= 1 & z <= 0 is invariant), but neither z = 5 nor a guess is inductive
     _, out = outcomes
     assert out["wrong invariant"].verdict in ("not_proved", "unknown")
+    # false, shown by a run of positive duration (decelerating from v = 0), never proved
+    o = out["false: wrong invariant"]
+    assert o.verdict == "false" and o.time is not None and sympy.Rational(o.time) > 0
 
 
 def _corpus() -> Path:

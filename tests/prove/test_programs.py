@@ -123,6 +123,21 @@ def test_bouncing_ball_loop_with_reset():
     assert not proved(imp(pre2, Box(Loop(Seq((ball, bounce)), (inv,)), sympy.And(h >= 0, h <= H))))
 
 
+def test_refutation_by_a_certified_run_after_assignments():
+    # x = 0 & v = 0 -> [a := 1; {x' = v, v' = a & v <= 2}] x <= 1: false, but only after time
+    fall = Evolve(((x, v), (v, y)), v <= 2)
+    problem = imp(sympy.And(sympy.Eq(x, 0), sympy.Eq(v, 0)),
+                  Box(Seq((Assign(y, sympy.Integer(1)), fall)), x <= 1))
+    assert refuted(problem) is None                       # no zero-length counterexample
+    r = drive_program(refutation_plan(problem, name="t", runs=True), InProcessZ3())
+    assert r is not None and r.run.certified and r.run.time > sympy.sqrt(2)
+    assert not proved(problem)
+    # the true variant (x <= 2 holds up to v = 2, t = 2) is not refuted
+    ok = imp(sympy.And(sympy.Eq(x, 0), sympy.Eq(v, 0)),
+             Box(Seq((Assign(y, sympy.Integer(1)), fall)), x <= 2))
+    assert drive_program(refutation_plan(ok, name="t", runs=True), InProcessZ3()) is None
+
+
 def test_discrete_wp_and_bound_variables():
     prog = Seq((Assign(x, x + 1), Choice((Check(x >= 1), Assign(y, x)))))
     wp = discrete_wp([prog], y >= 0)
