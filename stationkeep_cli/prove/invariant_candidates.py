@@ -330,13 +330,18 @@ def lyapunov_guesses(problem: Problem) -> list:
     return out
 
 
-def rounded_polynomial(coefficients: Mapping, gens: tuple, den: int = 1000):
+def rounded_polynomial(coefficients: Mapping, gens: tuple, den: int = 1000, *,
+                       grid: int | None = None):
     """A numeric certificate's polynomial (monomial exponent tuple -> float coefficient) with
-    each coefficient rounded to a rational of denominator <= ``den``: a candidate only, to be
-    proved exactly like any other (a wrong one is discarded by the proof search)."""
+    each coefficient rounded to a rational of denominator <= ``den`` (or, with ``grid``, to
+    the nearest multiple of 1/grid): a candidate only, to be proved exactly like any other (a
+    wrong one is discarded by the proof search)."""
     terms = []
     for mono, c in coefficients.items():
-        q = Fraction(c).limit_denominator(den)
+        if grid:
+            q = Fraction(round(c * grid), grid)
+        else:
+            q = Fraction(c).limit_denominator(den)
         if q:
             terms.append(sympy.Rational(q.numerator, q.denominator)
                          * sympy.Mul(*[g ** k for g, k in zip(gens, mono)]))

@@ -14,10 +14,13 @@ first:
 3. ``darboux``: Darboux polynomials p of each mode: ``p >= 0``, ``p <= 0``, ``p = 0``, ``p > 0``,
    ``p < 0`` (init decides which);
 4. ``lyapunov``: for a mode whose linearisation at the origin (an equilibrium) is A, the quadratic
-   V = x^T P x with A^T P + P A = -I solved exactly over QQ, and its level set through init.
-   (Sum-of-squares barriers are not generated: no conic solver is installed.  A numeric
-   certificate is only ever used through ``rounded_polynomial``: rounded to rationals and then a
-   candidate like any other, proved exactly or discarded.)
+   V = x^T P x with A^T P + P A = -I solved exactly over QQ, and its level set through init;
+5. ``sos``: barrier certificates by sum-of-squares programming (sos_barrier.py; optional: cvxpy
+   and Clarabel, ``pip install 'skverify[sos]'``, else the stage is skipped with a note): the
+   numeric certificate B rounded to rationals, ``B <= 0`` a candidate like any other -- proved
+   exactly or discarded.
+
+Before the stages, ``given`` candidates of the caller (stage "given").
 
 The level of a level set: exact where init fixes W's variables (evaluation, also parametric);
 else an upper bound found by in-process queries (backends/queries: models of init & W > c,
@@ -54,7 +57,7 @@ from .plans import parallel
 __all__ = ["Problem", "Guess", "Conjunct", "Generated", "generation_plan", "STAGES",
            "CHEAP_METHODS", "spec_problem"]
 
-STAGES = ("atoms", "integrals", "darboux", "lyapunov")
+STAGES = ("atoms", "integrals", "darboux", "lyapunov", "sos")
 # the rules tried on every candidate of a stage; LZZ (complete, dearer) once every stage is done
 CHEAP_METHODS = ("dW", "dI", "darboux", "barrier")
 
@@ -146,6 +149,13 @@ class _Generation:
             return darboux_guesses(self._darboux)
         if stage == "lyapunov":
             return lyapunov_guesses(P)
+        if stage == "sos":
+            from .sos_barrier import sos_available, sos_guesses
+            if not sos_available():
+                self.out.notes.append("stage sos skipped: cvxpy is not installed "
+                                      "(pip install 'skverify[sos]')")
+                return []
+            return sos_guesses(P)
         raise ValueError(stage)  # pragma: no cover
 
     def fresh(self, guesses: list) -> list:

@@ -13,7 +13,7 @@ from stationkeep_cli.prove.invariance import ODE
 from stationkeep_cli.prove.invariant_candidates import (Guess, Problem, init_bound_levels,
                                                         level_guesses, lyapunov_quadratic,
                                                         rounded_polynomial)
-from stationkeep_cli.prove.invgen import generation_plan, spec_problem
+from stationkeep_cli.prove.invgen import STAGES, generation_plan, spec_problem
 from stationkeep_cli.spec.formula import parse_formula
 
 x, y = SYMBOLS["x"], SYMBOLS["y"]
@@ -26,8 +26,10 @@ def problem(field, init, post, domain="true") -> Problem:
                    post_domain=f(domain, CTX), state=tuple(field))
 
 
+EXACT_STAGES = tuple(s for s in STAGES if s != "sos")    # the sos stage has its own test
 # over ~3 s each (the LZZ passes of the candidates that are not invariant)
-SLOW = {"stable-linear-lyapunov", "rotation-leaves-strip"}
+SLOW = {"stable-linear-lyapunov", "rotation-leaves-strip", "damped-irrational",
+        "rotation-boundary"}
 
 
 @pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) if c.name in SLOW
@@ -36,7 +38,7 @@ SLOW = {"stable-linear-lyapunov", "rotation-leaves-strip"}
 def test_generation_case(run_plan, case):
     field, domain, init, post = case.parsed()
     P = Problem((ODE(field, domain),), init, post, post_domain=domain, state=tuple(field))
-    out = run_plan(generation_plan(P, degree=2))
+    out = run_plan(generation_plan(P, degree=2, stages=EXACT_STAGES))
     if not case.valid:
         assert not out.closed, f"closed the false {case.name} with {out.invariant}"
         return
@@ -113,3 +115,16 @@ def test_station_keeping_level_set_found(run_plan):
     V = d ** 2 + 2 * d * h
     assert sympy.Le(V, -sympy.Rational(1, 4), evaluate=False) in out.parts
     assert any("first integral" in c.found_by for c in out.conjuncts)
+
+
+def test_sos_barrier_candidate_is_proved_exactly(run_plan):
+    """Stage sos alone (cvxpy optional): the rounded certificate of a damped oscillator is
+    kept only through the exact proof; without cvxpy the stage is skipped with a note."""
+    from stationkeep_cli.prove.sos_barrier import sos_available
+    P = problem({x: y, y: -x - y}, "x^2 + y^2 <= 1/4", "x <= 2")
+    out = run_plan(generation_plan(P, stages=("sos",)))
+    if not sos_available():
+        assert not out.closed and any("cvxpy" in n for n in out.notes)
+        return
+    assert out.closed, out.reason
+    assert all(c.stage == "sos" for c in out.conjuncts)
