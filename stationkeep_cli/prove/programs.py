@@ -432,21 +432,25 @@ class _Prover:
         return ProofOutcome(False, [f"{where.path or 'top'}: {type(f).__name__} "
                                     f"{getattr(f, 'op', '')} of modal formulas is not supported"])
 
+    def discrete_step(self, st: _State, p, where: _Where):
+        """``(state, where)`` after ``x := e``, ``x := *`` or ``?Q``; None for other programs."""
+        if isinstance(p, Assign):
+            return st.set(p.var, st.of(p.expr)), where.changed({p.var})
+        if isinstance(p, AssignAny):
+            return st.set(p.var, self.fresh(p.var)), where.changed({p.var})
+        if isinstance(p, Test):
+            return self.assume(st, p.cond), where.test(p.cond)
+        return None
+
     def execute(self, st: _State, stack: list, goal, where: _Where):
         """Sub-plan: ``[stack[0]; stack[1]; ...]goal`` in ``st``."""
         while stack:
             p, stack = stack[0], list(stack[1:])
-            if isinstance(p, Seq):
+            stepped = self.discrete_step(st, p, where)
+            if stepped is not None:
+                st, where = stepped
+            elif isinstance(p, Seq):
                 stack = list(p.parts) + stack
-            elif isinstance(p, Assign):
-                st = st.set(p.var, st.of(p.expr))
-                where = where.changed({p.var})
-            elif isinstance(p, AssignAny):
-                st = st.set(p.var, self.fresh(p.var))
-                where = where.changed({p.var})
-            elif isinstance(p, Test):
-                st = self.assume(st, p.cond)
-                where = where.test(p.cond)
             elif isinstance(p, Choice):
                 outs = yield from parallel([self.execute(st, [b] + stack, goal,
                                                          where.sub(f"++{i + 1}"))
@@ -667,16 +671,14 @@ class _Refuter(_Prover):
         return None
 
     def runs(self, st: _State, stack: list, goal, where: _Where):
+        """Sub-plan: a counterexample among the runs of ``[stack]goal`` from ``st``, or None."""
         while stack:
             p, stack = stack[0], list(stack[1:])
-            if isinstance(p, Seq):
+            stepped = self.discrete_step(st, p, where)
+            if stepped is not None:
+                st, where = stepped
+            elif isinstance(p, Seq):
                 stack = list(p.parts) + stack
-            elif isinstance(p, Assign):
-                st = st.set(p.var, st.of(p.expr))
-            elif isinstance(p, AssignAny):
-                st = st.set(p.var, self.fresh(p.var))
-            elif isinstance(p, Test):
-                st = self.assume(st, p.cond)
             elif isinstance(p, Evolve):
                 if self.with_runs:
                     r = yield from self.ode_run(st, p, stack, goal, where)
