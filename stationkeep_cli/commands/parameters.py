@@ -37,17 +37,23 @@ def _value(v) -> str:
 
 
 def _check_line(p, checks) -> str:
-    inside = [c for c in checks if c[1]]
-    outside = [c for c in checks if not c[1]]
+    """The samples of one parameter: where the claim is proved, where not, where a premise
+    is refuted (each value once)."""
+    seen, once = set(), []
+    for c in checks:
+        if c[0][p] not in seen:
+            seen.add(c[0][p])
+            once.append(c)
+    groups = [("inside proved at", [c for c in once if c[1] and c[2] == "proved"]),
+              ("inside NOT proved at", [c for c in once if c[1] and c[2] != "proved"]),
+              ("outside a premise is refuted at", [c for c in once if not c[1]])]
     parts = []
-    if inside:
-        parts.append("inside proved at " + ", ".join(
-            f"{_value(c[0][p])}{'' if c[4] else ' (NOT PROVED: ' + c[2] + ')'}" for c in inside))
-    if outside:
-        parts.append("outside a premise is refuted at " + ", ".join(
-            f"{_value(c[0][p])}{'' if c[4] else ' (NO COUNTEREXAMPLE)'}"
-            + (" (the claim is proved there by another proof)" if c[2] == "proved" else "")
-            for c in outside))
+    for label, cs in groups:
+        if cs:
+            parts.append(label + " " + ", ".join(
+                _value(c[0][p]) + ("" if c[1] or c[4] else " (NO COUNTEREXAMPLE)")
+                + (" (proved there by another proof)" if not c[1] and c[2] == "proved"
+                   else "") for c in cs))
     return "; ".join(parts)
 
 

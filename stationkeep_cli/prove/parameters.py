@@ -370,7 +370,9 @@ def _check_samples(model, analysis: Analysis, ref_claims: dict, drive_plan, limi
             verdict = c.verdict if c is not None else None
             expect = inside(r.sets[p], values[p])
             evidence = "" if expect else _evidence(model, r, values, drive_plan)
-            ok = (verdict is ClaimVerdict.PROVED) if expect else bool(evidence)
+            # an upper bound (premises not computed) need not be proved inside
+            ok = (verdict is ClaimVerdict.PROVED or bool(r.uncomputed)) if expect \
+                else bool(evidence)
             r.checks.append((values, expect, str(verdict), evidence, ok))
 
 
