@@ -67,9 +67,14 @@ def _search(model, mode, variables, degree, *, modulo=False):
         if not eqs:
             raise DarbouxUsageError("--modulo-coherence: the coherence has no equation in the "
                                     "chosen variables")
+    symbolic = sorted(c.name for x, c in model.constants.items() if c.symbolic
+                      and any(e.has(x) for e in mode.field.values()))
+    if symbolic:        # the search runs over a field of exact numbers
+        raise DarbouxUsageError(f"mode {mode.name}: the field uses the symbolic constant "
+                                f"{symbolic[0]} (give it an exact value for this search)")
     try:
-        return darboux_polynomials(mode.field, variables, degree, constants=model.constants,
-                                   modulo=eqs)
+        return darboux_polynomials(mode.field, variables, degree, constants={
+            x: c for x, c in model.constants.items() if not c.symbolic}, modulo=eqs)
     except NotClosedError as exc:
         hint = ""
         if exc.offending:
