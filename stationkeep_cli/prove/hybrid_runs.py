@@ -101,6 +101,8 @@ class JumpingRun:
         for k, s in enumerate(self.segments):
             if s.root is not None:
                 poly, lo, hi = s.root
+                if not 0 < lo < hi:      # a negative or empty bracket would certify no run
+                    raise ValueError(f"bad bracket ({lo}, {hi}) of a jump time")
                 change = sympy.expand(poly.xreplace({TIME: lo}) * poly.xreplace({TIME: hi})) < 0
                 exists.append(sympy.Implies(self.facts(k), change))
         run = []
@@ -259,8 +261,9 @@ def _rational_in(lo: float, hi: float) -> sympy.Rational:
 
 
 def _bracket(r: float) -> tuple:
-    """Simple rationals lo < r < hi close to r."""
-    w = ROOT_WIDTH * (1 + abs(r))
+    """Simple rationals 0 <= lo < r < hi close to r (lo >= 0: the facts of a jump time must
+    not admit a negative root, which would be no run at all)."""
+    w = min(ROOT_WIDTH * (1 + abs(r)), r / 2)
     lo = simplest_between(Fraction(r - w), Fraction(r - w / 2))
     hi = simplest_between(Fraction(r + w / 2), Fraction(r + w))
     return sympy.Rational(lo.numerator, lo.denominator), sympy.Rational(hi.numerator, hi.denominator)

@@ -6,10 +6,13 @@
   invariance.py, per mode);
 * ``safety/<name>``: ``coherence & init -> [alpha] post`` by the loop invariant: init, post and,
   per mode, the invariance of the invariant under the mode's domain and coherence (the
-  portfolio).  It rests on ``coherence`` (cut into every domain) and ``abstraction``.  When the
-  proof fails, counterexamples are looked for: a state of ``init`` outside ``post`` (the run of
-  zero iterations), a state of ``init`` from which a mode's flow violates ``post`` at once
-  (exact, LZZ), a run certified through a closed-form solution (runs.py);
+  portfolio); with transitions (issue 13) also one jump obligation per transition, and each
+  mode's own invariant (obligations/safety.py).  It rests on ``coherence`` (cut into every
+  domain) and ``abstraction``.  When the proof fails, counterexamples are looked for: a state of
+  ``init`` outside ``post`` (the run of zero iterations), a state of ``init`` from which an
+  initial mode's flow violates ``post`` at once (exact, LZZ), a run certified through a
+  closed-form solution (runs.py), and with transitions a run that jumps, certified by two
+  obligations (hybrid_runs.py); a spec without an invariant gives an unknown claim;
 * ``reachability/...``: the SP-exit lemmas, Theorem 2 and the special case (obligations/reach.py):
   fixed obligations and the Theorem objects that say how they give each statement.
 """
