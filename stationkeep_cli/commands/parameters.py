@@ -3,12 +3,13 @@
 checks by samples on both sides of every boundary)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import click
-import sympy
 
 from ..errors import SpecError
 from .check import decider_options, make_decider
-from .support import handle_errors, load_model, spec_argument
+from .support import handle_errors, load_model, spec_argument, write_atomic
 
 __all__ = ["parameters_command"]
 
@@ -105,8 +106,10 @@ def render(model, analysis, verbose: bool) -> list:
 @decider_options
 @click.option("-v", "--verbose", is_flag=True,
               help="Show every premise's set and every sample's verdict and evidence.")
+@click.option("--plot", "plot", type=click.Path(path_type=Path, dir_okay=False),
+              help="Also draw the sets and the samples (FILE.png, .svg or .pdf).")
 @handle_errors
-def parameters_command(spec, at, samples, timeout, backend, jobs, no_cache, verbose):
+def parameters_command(spec, at, samples, timeout, backend, jobs, no_cache, verbose, plot):
     """For which values of SPEC's parameters (constants declared with 'parameter:') each
     claim holds: the claims are proved at reference values, each premise of those proofs is
     given its exact set of parameter values by quantifier elimination (QEPCAD B), the sets are
@@ -121,6 +124,8 @@ def parameters_command(spec, at, samples, timeout, backend, jobs, no_cache, verb
         raise SpecError("no parameters: declare one under constants, e.g. "
                         "'c: {parameter: \"0 < c & c < 1\"}'", file=model.source, line=1)
     given = _reference(model, at)
+    if plot is not None and plot.suffix.lstrip(".").lower() not in ("png", "svg", "pdf"):
+        raise click.UsageError(f"--plot {plot}: use a .png, .svg or .pdf file")
     if not QepcadBackend().available():
         raise click.ClickException("QEPCAD B (qepcad) is not installed: the parameter sets "
                                    "need quantifier elimination")
@@ -132,5 +137,14 @@ def parameters_command(spec, at, samples, timeout, backend, jobs, no_cache, verb
         except ValueError as exc:
             raise click.UsageError(str(exc)) from None
     click.echo("\n".join(render(model, analysis, verbose)))
+    if plot is not None:
+        from ..sim.ranges import range_picture
+        fmt = plot.suffix.lstrip(".").lower()
+        try:
+            data = range_picture(analysis, model.title, fmt)
+        except ValueError as exc:
+            raise click.UsageError(str(exc)) from None
+        write_atomic(plot, data)
+        click.echo(f"wrote {plot}")
     ok = not analysis.unproved and all(c[4] for r in analysis.ranges for c in r.checks)
     raise SystemExit(0 if ok else 1)

@@ -35,3 +35,9 @@ def test_the_disc_range_is_printed_and_checked(tmp_path):
     assert r.exit_code == 0, r.output
     assert "safety/disc holds iff (this proof): 1/4 <= k & k <= 1" in r.stdout
     assert "outside a premise is refuted at" in r.stdout
+
+
+def test_plot_needs_an_image_suffix(tmp_path):
+    r = run("parameters", str(write(tmp_path, DISC)), "--at", "k=1", "--plot",
+            str(tmp_path / "ranges.gif"))
+    assert r.exit_code == 2 and "--plot" in r.output and not (tmp_path / "ranges.gif").exists()
