@@ -54,6 +54,7 @@ class Claim:
     domain: sympy.Basic | None = None
     progress: sympy.Expr | None = None
     epsilon: sympy.Expr | None = None
+    per_mode: dict | None = None     # mode -> its invariant (an automaton's claim, issue 13)
 
 
 @dataclass
@@ -104,7 +105,8 @@ def claims(model, only: Sequence[str] = ()) -> list[Claim]:
         # no invariant given (one is to be generated): the runs must keep the postcondition
         target = prop.invariant if prop.invariant is not None else prop.post
         out.append(Claim(f"safety/{name}", "invariant", prop.init, target,
-                         prop.line, f"stays in {to_infix(target)}"))
+                         prop.line, f"stays in {to_infix(target)}",
+                         per_mode=dict(prop.mode_invariants) if prop.mode_invariants else None))
     reach = reachability_spec(model)
     if reach is not None:
         for name, lem in reach.lemmas.items():
@@ -293,6 +295,19 @@ def _falsify_invariant(model, claim, starts, opts, sim_spec, base) -> ClaimResul
             early += 1
         visits = tr.visits["invariant"]
         left = visits[0][1] if visits else 0.0
+        if left is None and claim.per_mode and tr.hybrid:
+            i = _left_own_invariant(model, claim, tr, tol)
+            if i is not None:
+                count += 1
+                left = float(tr.t[i])
+                if first is None:
+                    mode = tr.mode[i]
+                    at = {nm: float(tr.m[i, j]) for j, nm in enumerate(tr.model_names)}
+                    first = Finding(claim.id, "left-invariant", float(left),
+                                    f"from {_fmt(x0, base)} the run leaves the invariant "
+                                    f"{to_infix(claim.per_mode[mode])} of mode {mode} at "
+                                    f"t={left:.6g} ({_fmt(at, tr.model_names)})", x0, tr)
+                continue
         if left is not None:
             count += 1
             if first is None:
@@ -315,6 +330,22 @@ def _falsify_invariant(model, claim, starts, opts, sim_spec, base) -> ClaimResul
                      f"{'it was' if one else 'they were'} checked "
                      f"up to where {'it' if one else 'they'} ended")
     return ClaimResult(claim, len(starts), len(starts), count, first, 0.0, notes, None, early)
+
+
+def _left_own_invariant(model, claim, tr, tol: float):
+    """An automaton's run with per-mode invariants: the first sample where the state fails
+    (by more than tol) the invariant of the mode it is in (its index), or None."""
+    consts = constant_values(model)
+    cols = [tr.m[:, j] for j in range(tr.m.shape[1])]
+    bad = np.zeros(len(tr.t), dtype=bool)
+    labels = np.asarray(tr.mode, dtype=object)
+    for mode, formula in claim.per_mode.items():
+        here = labels == mode
+        if here.any():
+            f = CompiledFormula(formula, model.state, consts)
+            bad |= here & ~np.asarray(f.holds(*cols, tol=tol), dtype=bool)
+    hit = np.flatnonzero(bad)
+    return int(hit[0]) if hit.size else None
 
 
 def _falsify_lemma(model, claim, starts, opts, consts, base, notes) -> ClaimResult:

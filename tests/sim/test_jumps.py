@@ -205,3 +205,40 @@ def test_plot_marks_each_jump_of_the_run(tmp_path):
                                    "--constants", "c=1/2"])
     assert res.exit_code == 0, res.output
     assert out.stat().st_size > 1000 and "invariants" in res.output
+
+
+TWO_MODES = """name: twomodes
+variables:
+  x: {}
+dynamics:
+  x: 1
+modes:
+  low:
+    domain: x <= 1
+    transitions:
+      - {to: high, guard: x = 1, reset: {x: X0}}
+  high:
+    domain: x <= 3
+initial_mode: low
+safety:
+  own:
+    init: x = 0
+    invariant: {low: x <= 1, high: x >= 1}
+    post: x <= 3
+simulation:
+  sample: {x: "[-1, 1]"}
+  falsify_until: 5
+"""
+
+
+@pytest.mark.parametrize("reset, refuted", [("2", False), ("1/2", True)])
+def test_falsify_checks_each_mode_against_its_own_invariant(reset, refuted):
+    # after the jump to high, x = 1/2 satisfies low's invariant (the disjunction) but not
+    # high's own: only the per-mode reading refutes it
+    m = build_model(load_spec_text(TWO_MODES.replace("X0", reset).replace(
+        "init: x = 0", "init: -1 <= x & x <= 0"), "two.yaml"))
+    (res,) = falsify(m, 5, seed=0)
+    assert res.samples == 5
+    assert (res.counterexamples > 0) == refuted
+    if refuted:
+        assert "of mode high" in res.first.message and res.first.trajectory.jumps == 1
