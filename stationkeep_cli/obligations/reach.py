@@ -78,6 +78,7 @@ from ..obligation import Obligation, Provenance
 from .flows import mode_flow
 
 __all__ = ["RULE", "Lemma", "ChainStep", "Reachability", "parse_reachability",
+           "obligations_built",
            "reachability_obligations", "reachability_theorems", "lemma_summaries", "RULE_TEXT"]
 
 RULE = "SP-exit"
@@ -964,6 +965,12 @@ def reachability_obligations(model: HybridModel) -> list[Obligation]:
 
 _SUMMARIES: dict = {}     # id(model) -> (weak reference to the model, summaries)
 _OBLIGATIONS: dict = {}   # id(model) -> (weak reference to the model, obligations)
+
+
+def obligations_built(model: HybridModel) -> bool:
+    """Are the model's reachability obligations built already (listing them is then cheap)?"""
+    hit = _OBLIGATIONS.get(id(model))
+    return hit is not None and hit[0]() is model
 
 
 def lemma_summaries(model: HybridModel) -> dict:

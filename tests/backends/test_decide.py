@@ -391,3 +391,31 @@ def test_close_is_idempotent_and_kills_the_workers():
     for pid in pids:
         with pytest.raises(ChildProcessError):
             os.waitpid(pid, os.WNOHANG)                  # reaped: gone
+
+
+def test_a_stopped_decider_starts_no_worker_and_refuses_decisions():
+    d = Decider("z3", timeout_s=10, jobs=1, cache=False)
+    assert d.decide([_ob(x ** 2 >= 0)])[0].verdict is Verdict.PROVED
+    pids = [wk.pid for wk in d._workers]
+    d.stop()
+    assert d._workers == []
+    for pid in pids:
+        with pytest.raises(ChildProcessError):
+            os.waitpid(pid, os.WNOHANG)
+    with pytest.raises(decide.Stopped):
+        d.decide([_ob(x ** 2 + 1 > 0)])
+    assert d._workers == []
+
+
+def test_the_head_start_decides_in_the_worker_and_rechecks_counterexamples():
+    """z3's head start runs without a child process; its counterexamples are re-checked like
+    every backend's (a true and a false part)."""
+    cfg = {"choice": "auto", "names": INSTALLED, "timeout_s": 10.0, "cache_dir": None}
+    before = decide.procs.SPAWNED
+    good, _ = decide._decide_task(_ob(sympy.Implies(x > 3, x ** 3 - 2 * x > 1)), cfg)
+    bad_ob = _ob(sympy.Implies(sympy.Eq(x ** 3, 2), x < 1))     # x = 2^(1/3): no sample
+    bad, _ = decide._decide_task(bad_ob, cfg)
+    assert good.verdict is Verdict.PROVED and good.backend == "z3"
+    assert bad.verdict is Verdict.REFUTED and bad.backend == "z3"
+    assert falsifies(bad_ob, bad.counterexample) is True
+    assert decide.procs.SPAWNED == before
