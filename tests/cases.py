@@ -349,6 +349,20 @@ TRANSFER_CASES = [
 ]
 
 
+# -- a parametric spec (issue 15 section 3): its exact parameter set is known ------------------
+# init x^2 + y^2 <= 1 gives x^2 + k*y^2 <= 1 iff k <= 1; its dI step under x' = -x + y,
+# y' = -y holds iff k >= 1/4: the reference proof (at k = 1) holds exactly for 1/4 <= k <= 1
+DISC_PARAMETRIC = """name: disc
+constants:
+  k: {parameter: "0 < k & k < 4"}
+variables: {x: {}, y: {}}
+dynamics: {x: -x + y, y: -y}
+modes: {only: {control: {}, domain: "true"}}
+safety:
+  disc: {init: x^2 + y^2 <= 1, invariant: x^2 + k*y^2 <= 1 & x^2 + y^2 <= 1, post: x^2 + y^2 <= 1}
+"""
+
+
 # -- invariant generation (prove/invgen.py, issue 14): init -> [x' = f & Q] post -------------------
 # ``valid``: the truth of the problem; a false one must never be closed by the generator.
 # ``found``: a true one the generator is expected to close (with ``expect`` among its parts).

@@ -599,21 +599,19 @@ def parse_solution(text: str, symbols: dict):
 
 
 def _sol_or(tokens, symbols):
-    left, rest = _sol_and(tokens, symbols)
-    parts = [left]
-    while rest and rest[0] == "\\/":
-        nxt, rest = _sol_and(rest[1:], symbols)
-        parts.append(nxt)
-    return sympy.Or(*parts), rest
+    return _sol_chain(tokens, symbols, "\\/")
 
 
-def _sol_and(tokens, symbols):
-    left, rest = _sol_unary(tokens, symbols)
+def _sol_chain(tokens, symbols, op: str):
+    """A chain ``a op b op ...`` (``\\/`` over conjunctions, ``/\\`` over unary terms)."""
+    inner, combine = (_sol_unary, sympy.And) if op == "/\\" else \
+        (lambda t, syms: _sol_chain(t, syms, "/\\"), sympy.Or)
+    left, rest = inner(tokens, symbols)
     parts = [left]
-    while rest and rest[0] == "/\\":
-        nxt, rest = _sol_unary(rest[1:], symbols)
+    while rest and rest[0] == op:
+        nxt, rest = inner(rest[1:], symbols)
         parts.append(nxt)
-    return sympy.And(*parts), rest
+    return combine(*parts), rest
 
 
 def _sol_unary(tokens, symbols):

@@ -98,17 +98,12 @@ def with_values(model: HybridModel, values: dict) -> HybridModel:
 
 
 def _holds(formula, values: dict) -> bool | None:
-    from ..maths.truth import truth
-    subs = {k: v for k, v in values.items()}
-
-    def atom(rel):
-        s = exact_sign(sympy.expand((rel.lhs - rel.rhs).xreplace(subs)))
-        return {"==": s == 0, "!=": s != 0, "<": s < 0, "<=": s <= 0, ">": s > 0,
-                ">=": s >= 0}[rel.rel_op]
-    try:
-        return truth(formula, atom)
-    except Exception:  # noqa: BLE001 - undecided
-        return None
+    """The exact truth of ``formula`` at ``values`` (symbol -> number); None: undecided."""
+    from ..backends.base import falsifies
+    from ..obligation import Obligation, Provenance
+    point = Obligation("point", formula, "", Provenance("parameters"), "point")
+    false = falsifies(point, {sym.name: v for sym, v in values.items()})
+    return None if false is None else not false
 
 
 def _range_facts(model: HybridModel) -> sympy.Basic:

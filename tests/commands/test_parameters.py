@@ -5,17 +5,10 @@ import pytest
 
 from stationkeep_cli.backends.qepcad import QepcadBackend
 
+from cases import DISC_PARAMETRIC
 from spectext import run, write
 
-DISC = """name: disc
-constants:
-  k: {parameter: "0 < k & k < 4"}
-variables: {x: {}, y: {}}
-dynamics: {x: -x + y, y: -y}
-modes: {only: {control: {}, domain: "true"}}
-safety:
-  disc: {init: x^2 + y^2 <= 1, invariant: x^2 + k*y^2 <= 1 & x^2 + y^2 <= 1, post: x^2 + y^2 <= 1}
-"""
+DISC = DISC_PARAMETRIC
 
 
 def test_a_spec_without_parameters_is_an_input_error():

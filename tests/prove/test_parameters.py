@@ -11,19 +11,13 @@ from stationkeep_cli.prove.parameters import (Interval, analyse, inside, interva
 from stationkeep_cli.spec.loader import load_spec_text
 from stationkeep_cli.spec.model import build_model
 
+from cases import DISC_PARAMETRIC
+
 s, k = sympy.symbols("s k", real=True)
 needs_qepcad = pytest.mark.skipif(not QepcadBackend().available(),
                                   reason="qepcad is not installed")
 
-DISC = """name: disc
-constants:
-  k: {parameter: "0 < k & k < 4"}
-variables: {x: {}, y: {}}
-dynamics: {x: -x + y, y: -y}
-modes: {only: {control: {}, domain: "true"}}
-safety:
-  disc: {init: x^2 + y^2 <= 1, invariant: x^2 + k*y^2 <= 1 & x^2 + y^2 <= 1, post: x^2 + y^2 <= 1}
-"""
+DISC = DISC_PARAMETRIC
 
 
 def test_intervals_are_exact():
