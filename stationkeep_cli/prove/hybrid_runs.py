@@ -20,8 +20,12 @@ So the jump times may be algebraic (``sqrt(2)`` for a ball dropped from ``h = 1`
 ``g = 1``) and the state after a jump is exact in them; nothing is rounded.  When the conditions
 are not proved the run is evidence only ("violated in simulation"), never a verdict.
 
-Only modes with a polynomial closed form (nilpotent / triangular fields such as ``h' = v,
-v' = -g`` or a timer) are followed; a ``'*'`` reset takes the value 0 (any value gives a run).
+The search is depth first: in each segment the violation if there is one, else each jump in the
+order of time, the earliest first (at most ``OPTIONS`` per segment, ``BUDGET`` segments per
+initial state); the loop may also end right after a jump (a last segment of duration 0, no
+flow, so no domain).  Only modes with a polynomial closed form (nilpotent / triangular fields
+such as ``h' = v, v' = -g`` or a timer) are followed; a ``'*'`` reset takes the value 0 (any
+value gives a run).
 """
 from __future__ import annotations
 
@@ -42,6 +46,8 @@ from .runs import TIME, RunCounterexample, closed_form, sample_states, simplest_
 __all__ = ["JumpingRun", "Segment", "HybridMode", "jumping_run", "jumping_refutation"]
 
 MAX_JUMPS = 12                # a run with more jumps is not looked for (Zeno runs among them)
+OPTIONS = 4                   # jumps tried per segment (the earliest first)
+BUDGET = 200                  # segments followed per initial state
 HORIZON = 50.0                # the longest flow of one segment
 ROOT_WIDTH = 1e-7             # half-width of a jump time's rational interval (relative)
 NUMERIC_TOLERANCE = 1e-9      # |atom| below this (scaled) at an event: on the boundary
@@ -108,6 +114,9 @@ class JumpingRun:
         run = []
         last = len(self.segments) - 1
         for k, s in enumerate(self.segments):
+            if k == last and s.duration == 0:    # the loop ends right after the last jump
+                run.append(sympy.Not(post.xreplace(s.start)))
+                break
             mode = modes[s.mode]
             sol = _flow_from(mode, s.start)
             sk = sympy.Symbol(f"s{k}", real=True)
@@ -269,27 +278,25 @@ def _bracket(r: float) -> tuple:
     return sympy.Rational(lo.numerator, lo.denominator), sympy.Rational(hi.numerator, hi.denominator)
 
 
-def _next_event(mode: HybridMode, ev: _Events, post, horizon: float):
-    """Walk the cells and roots of one segment: ("violate", rational time) | ("jump",
-    transition, rational time or float root) | None (the flow leaves the domain first)."""
-    roots = ev.roots(horizon)
+def _options(mode: HybridMode, ev: _Events, post, horizon: float) -> list:
+    """What a segment can do, in the order of time: ("violate", rational time) (the last
+    option), ("jump", transition, rational time or float root); the list ends where the flow
+    leaves the domain, at the horizon, or after ``OPTIONS`` jumps."""
+    out = []
     lo = 0.0
-    for r in roots + [horizon]:
+    for r in ev.roots(horizon) + [horizon]:
         mid = (lo + r) / 2            # lenient on the domain, strict on the violation
         if not ev.holds(mode.domain, mid, True):
-            return None
+            break
         if not ev.holds(post, mid, True):
-            return ("violate", _rational_in(lo, r))
-        for t in mode.transitions:
-            if ev.holds(t.guard, mid, False):
-                return ("jump", t, _rational_in(lo, r))
+            return out + [("violate", _rational_in(lo, r))]
+        out += [("jump", t, _rational_in(lo, r)) for t in mode.transitions
+                if ev.holds(t.guard, mid, False)]
         if r == horizon or not ev.holds(mode.domain, r, True):
-            return None
-        for t in mode.transitions:
-            if ev.holds(t.guard, r, True):
-                return ("jump", t, r)
+            break
+        out += [("jump", t, r) for t in mode.transitions if ev.holds(t.guard, r, True)]
         lo = r
-    return None
+    return out[:OPTIONS]
 
 
 def _defining_atom(t, ev: _Events, r: float):
@@ -332,37 +339,50 @@ def _jump_segment(mode: HybridMode, exact: dict, t, when, atom, k: int):
                    (poly, lo, hi))
 
 
-def _float_run(modes: Mapping[str, HybridMode], numeric: Mapping, first: str, point: dict,
-               post, deadline: float | None) -> tuple | None:
-    """The run from ``point`` in floats, taking the earliest event of each segment: the jumps
-    (mode, transition, time, the atom whose root the time is or None) and the violating time
-    of the last segment; None when it leaves a domain, jumps too often or takes too long."""
-    gens = next(iter(numeric.values())).gens
-    approx = tuple(float(point[x]) for x in gens)
-    mode = modes[first]
-    steps = []
-    for _ in range(MAX_JUMPS + 1):
-        if deadline is not None and time.monotonic() > deadline:
+class _Search:
+    """A depth-first search for a violating run in floats: in each segment the violation if
+    there is one, else each jump in the order of time (the earliest first), at most ``BUDGET``
+    segments in all."""
+
+    def __init__(self, modes: Mapping[str, HybridMode], numeric: Mapping, post,
+                 deadline: float | None):
+        self.modes, self.numeric, self.post, self.deadline = modes, numeric, post, deadline
+        self.budget = BUDGET
+
+    def run(self, first: str, point: dict) -> tuple | None:
+        """(the jumps (mode, transition, time, the atom whose root the time is or None), the
+        violating time of the last segment after them), or None."""
+        gens = next(iter(self.numeric.values())).gens
+        return self._explore(self.modes[first], tuple(float(point[x]) for x in gens), [])
+
+    def _explore(self, mode: HybridMode, approx: tuple, steps: list) -> tuple | None:
+        self.budget -= 1
+        if self.budget < 0 or (self.deadline is not None and time.monotonic() > self.deadline):
             return None
-        ev = numeric[mode.name].events(approx)
-        hit = _next_event(mode, ev, post, HORIZON)
-        if hit is None:
-            return None
-        if hit[0] == "violate":
-            return steps, hit[1]
-        _, t, when = hit
-        atom = _defining_atom(t, ev, when) if isinstance(when, float) else None
-        if isinstance(when, float) and atom is None:
-            return None
-        steps.append((mode, t, when, atom))
-        approx = numeric[mode.name].jump(mode.transitions.index(t), approx,
-                                         float(when))
-        mode = modes[t.target]
-    return None
+        numeric = self.numeric[mode.name]
+        ev = numeric.events(approx)
+        for option in _options(mode, ev, self.post, HORIZON):
+            if option[0] == "violate":
+                return steps, option[1]
+            if len(steps) >= MAX_JUMPS:
+                return None
+            _, t, when = option
+            atom = _defining_atom(t, ev, when) if isinstance(when, float) else None
+            if isinstance(when, float) and atom is None:
+                continue
+            after = numeric.jump(mode.transitions.index(t), approx, float(when))
+            path = steps + [(mode, t, when, atom)]
+            if not numeric.events(after).holds(self.post, 0.0, True):
+                return path, sympy.Integer(0)     # the loop may stop right after the jump
+            found = self._explore(self.modes[t.target], after, path) \
+                if t.target in self.numeric else None
+            if found is not None:
+                return found
+        return None
 
 
 def _exact_run(first: str, point: dict, steps: list, violation) -> JumpingRun:
-    """The run of ``_float_run`` with its states exact (in the jump times)."""
+    """The run the search found, with its states exact (in the jump times)."""
     run = JumpingRun(dict(point), first)
     exact = dict(point)
     for k, (mode, t, when, atom) in enumerate(steps):
@@ -400,21 +420,12 @@ def jumping_run(modes: Mapping[str, HybridMode], gens: Sequence, start, initial_
         for point in sample_states(sympy.And(start, solved[first].domain), gens, seed=seed,
                                    limit=points, deadline=deadline):
             try:
-                found = _float_run(_Closed(solved), numeric, first, point, post, deadline)
-            except (_Unsolved, KeyError, OverflowError, ZeroDivisionError):
+                found = _Search(solved, numeric, post, deadline).run(first, point)
+            except (OverflowError, ZeroDivisionError, ValueError):
                 continue
             if found is not None and found[0]:
                 return _exact_run(first, point, *found), solved
     return None
-
-
-class _Unsolved(Exception):
-    """The run reached a mode without a polynomial closed form."""
-
-
-class _Closed(dict):
-    def __missing__(self, key):
-        raise _Unsolved(key)
 
 
 # ------------------------------------------------------------------------------ the claim

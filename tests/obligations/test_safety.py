@@ -274,4 +274,4 @@ def test_a_spec_without_an_invariant_has_no_premises_and_an_unknown_claim():
     model, res = check(text)
     assert not any(k.startswith("safety/") for k in res)
     c = claims(text)["safety/low"]
-    assert c.verdict is ClaimVerdict.UNKNOWN and c.reason == "no invariant given"
+    assert c.verdict is ClaimVerdict.UNKNOWN and c.reason.startswith("no invariant given")

@@ -129,6 +129,44 @@ def test_a_run_with_several_jumps_at_rational_times(run_plan):
     assert "a run with 3 jump(s)" in claim.reason and "at t = 3" in claim.reason
 
 
+TWO_WAYS = """\
+name: two_ways
+variables:
+  x: {}
+  y: {discrete: true}
+dynamics:
+  x: 1
+modes:
+  a:
+    domain: x <= 1
+    transitions:
+      - {to: b, guard: x >= 1/2, reset: {y: 1}}
+      - {to: b, guard: x = 1, reset: {y: 5}}
+  b:
+    domain: "false"
+initial_mode: a
+safety:
+  p:
+    init: x = 0 & y = 0
+    invariant: y <= 1
+    post: y <= 3
+"""
+
+
+def test_the_search_tries_later_jumps_and_a_loop_that_ends_after_a_jump(run_plan):
+    # the earliest jump (y := 1) leads nowhere; the later one (y := 5 at x = 1) violates the
+    # post at once, and b's domain (false) lets no flow follow: the loop ends there
+    model = build_model(load_spec_text(TWO_WAYS, "two.yaml"))
+    claim = run_plan(model_plan(model))[0]
+    assert claim.verdict is ClaimVerdict.FALSE, claim.reason
+    assert "jumps a -> b at t = 1;" in claim.reason and "0 after the last jump" in claim.reason
+    # with y := 3 instead the claim is true (and proved: y <= 3 after either jump)
+    text = TWO_WAYS.replace("reset: {y: 5}", "reset: {y: 3}").replace(
+        "invariant: y <= 1", "invariant: y <= 3")
+    model = build_model(load_spec_text(text, "two.yaml"))
+    assert run_plan(model_plan(model))[0].verdict is ClaimVerdict.PROVED
+
+
 @pytest.mark.slow
 def test_check_proves_the_models_and_refutes_the_gain(tmp_path):
     for name in ("bouncing_ball.yaml", "sampled_controller.yaml"):
