@@ -68,8 +68,8 @@ def range_picture(analysis, title: str, fmt: str = "png", dpi: int = 120) -> byt
         ax.axvline(float(analysis.reference[p]), color="#888888", lw=0.8, ls="--")
         ax.set_xlabel(f"{p.name} (others at the reference; dashed: the reference value)",
                       fontsize=9)
-    fig.suptitle(f"{title}: where each proof holds (hatched: an upper bound; o proved, "
-                 f"x a premise refuted, ring: inside, not proved)", fontsize=9)
+    fig.suptitle(f"{title}\nwhere each proof holds (hatched: an upper bound); samples: "
+                 f"dot proved, x a premise refuted, ring inside but not proved", fontsize=9)
     buf = io.BytesIO()
     fig.savefig(buf, format=fmt, dpi=dpi, facecolor="white")
     return buf.getvalue()
