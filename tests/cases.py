@@ -304,6 +304,27 @@ def _model_text(name: str, *edits) -> str:
     return text
 
 
+THERMOSTAT = """\
+name: thermostat
+variables: {x: {}}
+dynamics: {x: u}
+modes:
+  heat:
+    control: {u: 1}
+    domain: x <= 22
+    transitions: [{to: cool, guard: x >= 21}]
+  cool:
+    control: {u: -1}
+    domain: x >= 18
+    transitions: [{to: heat, guard: x <= 19}]
+initial_mode: heat
+safety:
+  range:
+    init: x = 20
+    invariant: {heat: 18 <= x & x <= 22, cool: 18 <= x & x <= 22}
+    post: 18 <= x & x <= 22
+"""
+
 HYBRID_CASES = [
     HybridCase("bouncing-ball", _model_text("bouncing_ball.yaml"), "safety/below_start",
                "proved", note="energy 2*g*h + v^2 never grows: c^2 <= 1 at each bounce"),
@@ -315,6 +336,11 @@ HYBRID_CASES = [
     HybridCase("sampled-controller-gain", _model_text(
         "sampled_controller.yaml", ("0 < k & k <= 2", "0 < k & k <= 3")),
         "safety/bounded", "false", note="k = 3 overshoots: x = 1 - 3*T*x ... leaves [-1, 1]"),
+    HybridCase("thermostat", THERMOSTAT, "safety/range", "proved",
+               note="per-mode invariants; each switch keeps x in [18, 22]"),
+    HybridCase("thermostat-drop", THERMOSTAT.replace(
+        "guard: x <= 19}", "guard: x <= 19, reset: {x: x - 3}}"), "safety/range", "false",
+        note="heat to 21 (t = 1), cool to 19 (t = 3), the reset drops x to 16"),
 ]
 
 SPEC_CASES = [
