@@ -73,7 +73,7 @@ def _compare_automaton(entry, body, model, layout, table, formula, fail) -> None
     """The automaton's loop body: {flows} {jumps}: per mode ?q = i; its ODE (no discrete
     variable); per transition ?q = i & guard; its resets in order; q := j; then ?true."""
     from ..kyx.to_sympy import term_to_sympy
-    from .hybrid import hybrid_steps, mode_numbers
+    from .hybrid import flowing, hybrid_steps, mode_numbers
     if not isinstance(body, A.Seq):
         fail(entry, "the loop body is not  flows ; jumps")
     q, number = layout["mode_symbol"], mode_numbers(model)
@@ -85,8 +85,7 @@ def _compare_automaton(entry, body, model, layout, table, formula, fail) -> None
         if len(parts) != 2 or not isinstance(parts[0], A.Test) or not _same(
                 formula(entry, parts[0].formula), sympy.Eq(q, number[mode.name])):
             fail(entry, f"mode {mode.name}: the flow is not  ?q = {number[mode.name]}; ODE")
-        field = {x: e for x, e in mode.field.items() if x not in model.discrete}
-        _compare_ode(entry, parts[1], mode, lay, table, formula, fail, field)
+        _compare_ode(entry, parts[1], mode, lay, table, formula, fail, flowing(model, mode))
     jumps = _choices(body.second)
     steps = hybrid_steps(model, model.safety[_prop_name(model, entry)])
     if len(jumps) != len(steps) + 1:

@@ -21,13 +21,20 @@ from ..spec.model import HybridModel, SafetyProperty
 from .common import conjunct_text, formula_text, mode_variable
 from .safety import coherence_split, mode_tactic, safety_layout
 
-__all__ = ["hybrid_layout", "mode_numbers", "hybrid_steps", "entry_layout", "is_automaton"]
+__all__ = ["hybrid_layout", "mode_numbers", "flowing", "hybrid_steps", "entry_layout", "is_automaton"]
 
 
 def is_automaton(model: HybridModel, prop: SafetyProperty) -> bool:
     """Is the claim's program the automaton with a mode variable (transitions, or an invariant
     per mode), as obligations/safety.is_hybrid decides for its obligations?"""
     return model.has_transitions or prop.mode_invariants is not None
+
+
+def flowing(model: HybridModel, mode) -> dict:
+    """The ODE a mode's flow writes: the field without the discrete variables (their
+    derivative is 0), all of it when every variable is discrete (dL needs one equation)."""
+    field = {x: e for x, e in mode.field.items() if x not in model.discrete}
+    return field or dict(mode.field)
 
 
 def mode_numbers(model: HybridModel) -> dict:
@@ -78,8 +85,8 @@ def hybrid_layout(model: HybridModel, prop: SafetyProperty, names: Mapping,
     modes, flows, after = [], [], []
     for m in model.modes.values():
         domain = domains[m.name]
-        ode = ", ".join(f"{names[x]}' = {formula_text(rhs, names)}" for x, rhs in m.field.items()
-                        if x not in model.discrete)
+        ode = ", ".join(f"{names[x]}' = {formula_text(rhs, names)}"
+                        for x, rhs in flowing(model, m).items())
         inv = sympy.And(prop.invariant_of(m.name), *in_invariant)
         modes.append({"name": m.name, "number": number[m.name], "ode": ode,
                       "domain": formula_text(domain, names), "domain_formula": domain})
