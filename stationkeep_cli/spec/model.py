@@ -666,6 +666,12 @@ def build_model(spec: Spec) -> HybridModel:
         jumps = _read_transitions(spec, mname, mdata, modes, variables, ctx_all, polynomial)
         modes[mname] = replace(modes[mname], transitions=jumps)
     initial_mode = _read_initial_mode(spec, modes)
+    if "reachability" in spec.data and any(isinstance(m, dict) and "transitions" in m
+                                           for m in spec.data["modes"].values()):
+        # the SP lemmas and Theorem 2 are about the switched system (no jumps)
+        raise spec.error("reachability is not supported for a spec with transitions (its "
+                         "lemmas and chain are about modes that switch without jumps)",
+                         "reachability")
     safety = _read_safety(spec, ctx_all, tuple(modes))
     return HybridModel(name=name, title=title, spec=spec, symbols=dict(symbols),
                        constants=constants, variables=tuple(variables),

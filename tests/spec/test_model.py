@@ -163,3 +163,11 @@ def test_a_reset_of_an_abstraction_linked_variable_is_refused():
                   "        reset: {phi: 0}\n")
     err = fault(text)
     assert "abstraction" in str(err) and err.line == line_of(text, "reset: {phi: 0}")
+
+
+def test_reachability_is_refused_beside_transitions():
+    text = mutate(load_spec().text, "    domain: d > 0 & 2*g <= s\n",
+                  "    domain: d > 0 & 2*g <= s\n    transitions:\n      - to: proportional\n")
+    err = fault(text)
+    assert "reachability is not supported" in str(err)
+    assert err.line == line_of(text, "reachability:")
