@@ -189,7 +189,7 @@ def _set_free_denominators(model: HybridModel, values: dict, free: set) -> None:
         base, power = term.as_base_exp()
         if power == -1 and isinstance(base, sympy.Symbol) and base not in free \
                 and base.name not in values and values.get(v.name, 0) != 0:
-            values[base.name] = 1 / sympy.nsimplify(values[v.name])
+            values[base.name] = 1 / values[v.name]
 
 
 def _link_holds(model: HybridModel, values: dict, v, term) -> bool:
@@ -209,7 +209,7 @@ def original_state(model: HybridModel, ob: Obligation, counterexample: dict) -> 
     """The decider's state of ``coherence & init & relations`` (the counterexample to
     ``ob``), completed into the image of an original state and checked exactly: it satisfies
     the formula and every link ``v = A(x)``.  None when that is not shown."""
-    values = {k: sympy.sympify(v) for k, v in counterexample.items()}
+    values = dict(counterexample)
     free = ob.closed_formula.free_symbols
     _set_free_angles(model, values, free)
     _set_free_denominators(model, values, free)
@@ -217,7 +217,8 @@ def original_state(model: HybridModel, ob: Obligation, counterexample: dict) -> 
         if not _link_holds(model, values, v, term):
             return None
     for c in model.constants.values():
-        values.setdefault(c.name, c.value)
+        if c.value is not None:
+            values.setdefault(c.name, c.value)
     if falsifies(ob, values) is not True:
         return None
     return {v.name: values[v.name] for v in model.variables if v.name in values}

@@ -91,8 +91,7 @@ def with_values(model: HybridModel, values: dict) -> HybridModel:
         c = consts[sym]
         if _holds(c.facts, {**values}) is False:
             raise ValueError(f"{sym.name} = {value} is outside its range {to_infix(c.facts)}")
-        consts[sym] = dataclasses.replace(c, value=sympy.nsimplify(value),
-                                          facts=defining_facts(sympy.nsimplify(value), sym),
+        consts[sym] = dataclasses.replace(c, value=value, facts=defining_facts(value, sym),
                                           parameter=False)
     return dataclasses.replace(model, constants=consts)
 
@@ -306,7 +305,7 @@ def reference_values(model: HybridModel, given: dict) -> dict:
         if m.status != "sat":
             raise ValueError("the parameters' ranges have no common value: " + m.status)
         for p in missing:
-            out[p] = sympy.nsimplify(m.values.get(p.name, 0))
+            out[p] = m.values.get(p.name, sympy.Integer(0))
     return out
 
 
