@@ -281,8 +281,12 @@ def generate(spec, outdir, timeout, backend, jobs, no_cache):
         write_atomic(path, text)
         click.echo(str(path))
     _echo_programs(model)
+    unstated = {f"safety/{p.name}" for p in model.safety.values() if p.invariant is None}
     for c in claims:
-        if c.kind == "safety" and c.verdict.value != "proved":
+        if c.id in unstated:
+            click.echo(f"warning: {c.id}: the spec gives no invariant; no ArchiveEntry is "
+                       f"written for it (only the Lemmas of its proof, if any)", err=True)
+        elif c.kind == "safety" and c.verdict.value != "proved":
             click.echo(f"warning: {c.id} is {c.verdict} here; its archive entry uses ODE(1) "
                        f"where no rule proved a mode", err=True)
 

@@ -67,7 +67,14 @@ def render_archives(model: HybridModel, obligations: Sequence[Obligation],
     variables = [names[x] for x in model.state]
     lemmas = [lem for ob in obligations if (lem := _lemma(ob, names, model)) is not None]
     parts = []
-    for i, prop in enumerate(model.safety.values()):
+    # a property without an invariant (to be generated; prove/spec_claims) has no entry: its
+    # loop tactic would have no invariant to name.  The Lemmas still close the file.
+    stated = [p for p in model.safety.values() if p.invariant is not None]
+    if lemmas and model.safety and not stated:
+        parts.append(template("safety.kyx.j2").render(
+            version=__version__, source=kyx_string(model.source), title=kyx_string(model.title),
+            entry_name=None, renamed=renamings(names), lemmas=lemmas))
+    for i, prop in enumerate(stated):
         layout = _entry_layout(model, prop, names, proofs.get(f"safety/{prop.name}"))
         parts.append(template("safety.kyx.j2").render(
             version=__version__, source=kyx_string(model.source), title=kyx_string(model.title),
@@ -76,10 +83,10 @@ def render_archives(model: HybridModel, obligations: Sequence[Obligation],
             constants=constants, renamed=renamings(names),
             variables=variables + [layout["mode_variable"]] if "mode_variable" in layout
             else variables,
-            lemmas=lemmas if i == len(model.safety) - 1 else [],
+            lemmas=lemmas if i == len(stated) - 1 else [],
             **layout))
     parts.append(render_reach_entries(model, obligations, names))
-    if not parts:
+    if not any(parts):                  # nothing to state (no entry, no Lemma)
         return {}
     return {f"{model.name}.kyx": "\n".join(parts)}
 

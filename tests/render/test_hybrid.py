@@ -130,3 +130,17 @@ def test_two_modes_per_mode_invariants_and_a_star_reset_render_and_check():
     jump = next(e for e in archive.entries if e.name == "safety/bounded/run->stop/jump")
     assert "uany" in text and "u_any" not in text
     assert jump.kind == "Lemma"
+
+
+def test_a_property_without_an_invariant_gets_no_entry_but_its_lemmas():
+    text = BALL.replace("    invariant: 2*g*h <= 2*g*H - v^2 & h >= 0\n", "")
+    model = build_model(load_spec_text(text, "ball.yaml"))
+    assert render.render_archives(model, build_obligations(model)) == {}
+    lv = build_model(load_spec_text(
+        "name: lv\nvariables: {x: {}, y: {}}\ndynamics: {x: x - x*y, y: x*y - y}\n"
+        "modes: {only: {}}\nsafety:\n  positive: {init: x > 0 & y > 0, invariant: x > 0, "
+        "post: x > 0}\n  open: {init: x > 0, post: x > -1}\n", "lv.yaml"))
+    obligations = build_obligations(lv)
+    (text,) = render.render_archives(lv, obligations).values()
+    render.self_check("lv.kyx", text, lv, obligations)
+    assert "safety positive" in text and "safety open" not in text
