@@ -198,6 +198,14 @@ def safety_plan(model: HybridModel, prop: SafetyProperty, depends: tuple) -> Gen
         return ClaimResult(verdict=ClaimVerdict.FALSE, method=f"counterexample run ({run.method})",
                            attempts=attempts, counterexample=dict(run.state),
                            counterexample_time=run.time, reason=run.reason, **common)
+    verdict, why = _failed_premises(premises, results, proofs, run)
+    return ClaimResult(verdict=verdict, method=method, attempts=attempts, reason=why,
+                       witness=run, **common)
+
+
+def _failed_premises(premises, results, proofs: dict, run) -> tuple:
+    """Not proved (a premise failed) or unknown (one undecided), with the reasons; a run seen
+    only in a simulation first (evidence, never a verdict)."""
     reasons = []
     undecided = False
     for ob, r in zip(premises, results):
@@ -210,11 +218,9 @@ def safety_plan(model: HybridModel, prop: SafetyProperty, depends: tuple) -> Gen
         if not o.proved:
             undecided = undecided or o.unknown
             reasons.append(f"mode {mname}: {o.failure_text()}")
-    if run is not None:             # seen in a simulation only: evidence, never a verdict
+    if run is not None:
         reasons.insert(0, run.reason)
-    verdict = ClaimVerdict.UNKNOWN if undecided else ClaimVerdict.NOT_PROVED
-    return ClaimResult(verdict=verdict, method=method, attempts=attempts,
-                       reason="; ".join(reasons), witness=run, **common)
+    return (ClaimVerdict.UNKNOWN if undecided else ClaimVerdict.NOT_PROVED), "; ".join(reasons)
 
 
 def _refute_safety(model: HybridModel, prop: SafetyProperty, base: str,
