@@ -162,7 +162,8 @@ def safety_theorem(model: HybridModel, prop: SafetyProperty) -> Theorem:
         statement=(f"{'' if model.coherence is sympy.true else 'coherence & '}"
                    f"{to_infix(prop.init)} -> [{{{modes}}}*] ({to_infix(prop.post)})"),
         obligations=(f"safety/{prop.name}/", "coherence/", "abstraction/"),
-        rule=("loop invariant " + to_infix(prop.invariant) + "; coherence cut into every "
+        rule=(("loop invariant " + to_infix(prop.invariant) if prop.invariant is not None
+               else "a loop invariant to be found") + "; coherence cut into every "
               "domain, then invariance in each mode by proof search"),
         assumptions=())
 

@@ -34,7 +34,7 @@ from .claims import ClaimResult, ClaimVerdict, fixed_attempts
 from .invariance import MAX_DEGREE, ODE, Attempt, degree_bound, invariance_plan
 from .hybrid_runs import jumping_refutation
 from .plans import parallel
-from .transfer import coherence_transfer, links_verdict, transferred_safety
+from .transfer import coherence_transfer, links_verdict, reach_nonvacuity, transferred_safety
 
 __all__ = ["model_plan", "claim_ids", "select", "interrupted_claims", "REFUTATION_SECONDS"]
 
@@ -142,17 +142,48 @@ def _invariant_text(prop: SafetyProperty) -> str:
     return ", ".join(f"{m}: {to_infix(f)}" for m, f in prop.mode_invariants.items())
 
 
-def _no_invariant(model: HybridModel, prop: SafetyProperty, depends: tuple) -> ClaimResult:
-    """A safety claim whose spec gives no invariant (none generated yet): unknown."""
+def _no_invariant(model: HybridModel, prop: SafetyProperty, depends: tuple,
+                  reason: str = "no invariant given") -> ClaimResult:
+    """A safety claim whose spec gives no invariant and none was generated: unknown."""
     return ClaimResult(id=f"safety/{prop.name}", kind="safety",
                        statement=safety_theorem(model, prop).statement,
-                       verdict=ClaimVerdict.UNKNOWN, method="-", reason="no invariant given",
+                       verdict=ClaimVerdict.UNKNOWN, method="-", reason=reason,
                        depends=depends, line=model.spec.line("safety", prop.name))
+
+
+# the generator's budget for a safety claim without an invariant (no new stage after it)
+GENERATION_SECONDS = 120.0
+
+
+def _generated_safety(model: HybridModel, prop: SafetyProperty, depends: tuple) -> Generator:
+    """No invariant given: one is generated (invgen.py) and, when it implies post, the claim
+    is decided with it exactly as if the spec gave it (a note says it was generated)."""
+    import time
+    from dataclasses import replace
+
+    from .invgen import generation_plan, spec_problem
+    try:
+        problem = spec_problem(model, prop)
+    except ValueError as exc:
+        return _no_invariant(model, prop, depends, f"no invariant given ({exc})")
+    out = yield from generation_plan(
+        problem, prefix=f"safety/{prop.name}/generated",
+        provenance=Provenance("safety", lemma=prop.name, premise="generated"),
+        deadline=time.monotonic() + GENERATION_SECONDS)
+    if not out.closed:
+        return _no_invariant(model, prop, depends,
+                             f"no invariant given, and none generated: {out.reason}")
+    claim = yield from safety_plan(model, replace(prop, invariant=out.invariant,
+                                                  mode_invariants=None), depends)
+    how = "; ".join(f"{to_infix(c.formula)}: {c.found_by}" for c in out.conjuncts)
+    claim.method = f"generated {claim.method}"
+    claim.rule = f"{claim.method} (the spec gives no invariant; found: {how})"
+    return claim
 
 
 def safety_plan(model: HybridModel, prop: SafetyProperty, depends: tuple) -> Generator:
     if prop.invariant is None:
-        return _no_invariant(model, prop, depends)
+        return (yield from _generated_safety(model, prop, depends))
     C = model.coherence
     base = f"safety/{prop.name}"
     line = model.spec.line("safety", prop.name, "invariant")
@@ -417,6 +448,7 @@ def model_plan(model: HybridModel, only: tuple = ()) -> Generator:
         reach_results = outcomes[names.index("_reach")]
         for c in theorem_claims(model, theorems, covered, reach_results, claims):
             claims[c.id] = c
+        yield from reach_nonvacuity(model, claims)
     order = claim_ids(model, reachability=bool(theorems))
     return [resolve(claims[c], claims) for c in order if c in claims]
 

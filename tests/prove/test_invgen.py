@@ -128,3 +128,29 @@ def test_sos_barrier_candidate_is_proved_exactly(run_plan):
         return
     assert out.closed, out.reason
     assert all(c.stage == "sos" for c in out.conjuncts)
+
+
+NEAR = """  near:
+    init: d = 1/2 & h = -1/2
+    post: POST"""
+DEFAULT_SAFETY = """  station_keeping:
+    init: d^2 + 2*d*h <= 0
+    invariant: d^2 + 2*d*h <= 0
+    post: d^2 + 2*d*h <= 0"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("post, proved", [("d <= 2", True), ("d <= 1/2", False)])
+def test_check_generates_the_missing_invariant(tmp_path, post, proved):
+    """skverify check on a safety claim without invariant: the generator runs; the true claim
+    is proved with the generated level set, the false one (d grows from 1/2 where g < 0) is
+    not."""
+    from spectext import default_text, mutate, run, write
+    text = mutate(default_text(), DEFAULT_SAFETY, NEAR.replace("POST", post))
+    r = run("check", str(write(tmp_path, text)), "--only", "safety/near")
+    line = next(ln for ln in r.output.splitlines() if "safety/near " in ln)
+    if proved:
+        assert line.startswith("PROVED") and "generated loop invariant d^2 + 2*d*h <= -1/4" \
+            in line, r.output
+    else:
+        assert not line.startswith("PROVED"), r.output
