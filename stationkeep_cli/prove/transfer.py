@@ -7,11 +7,14 @@
 * ``transferred_safety``: a safety claim's plan with its non-vacuity decided beside it; a
   proved claim with no initial state is vacuous (not proved); one with an exactly checked
   original initial state, and coherence sound, gets the note of what was proved instead of
-  the "not checked" scope note.
+  the "not checked" scope note;
+* ``reach_nonvacuity``: the same emptiness check for the reachability claims' initial sets.
 """
 from __future__ import annotations
 
 from typing import Generator
+
+import sympy
 
 from ..backends.base import Verdict
 from ..obligations.coherence import coherence_atoms
@@ -24,7 +27,7 @@ from .claims import ClaimResult, ClaimVerdict
 from .invariance import Attempt
 from .plans import decide_one, parallel
 
-__all__ = ["coherence_transfer", "links_verdict", "transferred_safety"]
+__all__ = ["coherence_transfer", "links_verdict", "transferred_safety", "reach_nonvacuity"]
 
 
 def coherence_transfer(model: HybridModel, relations) -> Generator:
@@ -91,3 +94,28 @@ def transferred_safety(model: HybridModel, prop: SafetyProperty, plan: Generator
                                      "may be vacuous for the original system",)
     return claim
 
+
+
+def reach_nonvacuity(model: HybridModel, claims: dict) -> Generator:
+    """The reachability claims' initial sets (each SP lemma's ``from``, Theorem 2's
+    ``generic``) with coherence and the links' relations: a proved (or conditional) claim
+    whose set is proved empty is vacuous (not proved).  Sets the decider cannot decide
+    (angles) change nothing."""
+    from ..obligations.reach import parse_reachability
+    reach = parse_reachability(model)
+    if reach is None:
+        return
+    relations = derived_relations(model)
+    starts = {f"reachability/{n}": lemma.frm for n, lemma in reach.lemmas.items()}
+    starts["reachability"] = reach.generic if reach.generic is not None else sympy.true
+    todo = [(claims[cid], nonvacuity_obligation(model, relations, cid, start, model.spec.line(
+        "reachability"))) for cid, start in starts.items() if cid in claims and
+        claims[cid].verdict in (ClaimVerdict.PROVED, ClaimVerdict.CONDITIONAL)]
+    results = (yield [ob for _c, ob in todo]) if todo else []
+    for (claim, ob), res in zip(todo, results):
+        vacuous = res.verdict is Verdict.PROVED
+        claim.attempts.append(Attempt(ob, res, "non-vacuity", used=vacuous))
+        if vacuous:
+            claim.verdict = ClaimVerdict.NOT_PROVED
+            claim.reason = (f"vacuous: no state satisfies coherence, its initial set and the "
+                            f"relations of the abstraction links ({ob.id} proved)")

@@ -64,3 +64,13 @@ def test_a_spec_without_links_is_checked_for_vacuity_only(run_plan):
     claims = claims_of(run_plan, spec)
     assert claims["safety/up"].verdict is ClaimVerdict.PROVED and not claims["safety/up"].notes
     assert claims["safety/none"].verdict is ClaimVerdict.NOT_PROVED
+
+
+def test_a_reachability_lemma_from_an_empty_set_is_vacuous(run_plan):
+    from cases import BLOWUP
+    text = mutate(BLOWUP, "from: x >= 1 & y < 2", "from: x >= 1 & x < 0 & y < 2")
+    claims = claims_of(run_plan, text, ())
+    c = claims["reachability/go"]
+    assert c.verdict is ClaimVerdict.NOT_PROVED and c.reason.startswith("vacuous"), c.reason
+    # the blow-up spec itself is not vacuous: it stays conditional (section 1)
+    assert claims_of(run_plan, BLOWUP, ())["reachability/go"].verdict is ClaimVerdict.CONDITIONAL
