@@ -11,10 +11,10 @@ from ..errors import SpecError
 from .check import decider_options, make_decider
 from .support import handle_errors, load_model, spec_argument, write_atomic
 
-__all__ = ["parameters_command"]
+__all__ = ["parameters_command", "reference_at"]
 
 
-def _reference(model, at: tuple) -> dict:
+def reference_at(model, at: tuple) -> dict:
     """``--at NAME=VALUE`` -> {parameter symbol: exact value} (VALUE through the spec's own
     formula parser: a number such as 1/2 or sqrt(2))."""
     out = {}
@@ -123,7 +123,7 @@ def parameters_command(spec, at, samples, timeout, backend, jobs, no_cache, verb
     if not model.parameters:
         raise SpecError("no parameters: declare one under constants, e.g. "
                         "'c: {parameter: \"0 < c & c < 1\"}'", file=model.source, line=1)
-    given = _reference(model, at)
+    given = reference_at(model, at)
     if plot is not None and plot.suffix.lstrip(".").lower() not in ("png", "svg", "pdf"):
         raise click.UsageError(f"--plot {plot}: use a .png, .svg or .pdf file")
     if not QepcadBackend().available():
