@@ -62,7 +62,7 @@ __all__ = ["Assign", "AssignAny", "Test", "Seq", "Choice", "Loop", "Evolve", "Bo
            "refutation_plan", "Candidate", "CandidateRequest", "drive_program", "RunQuestion"]
 
 MAX_QUESTIONS = 400        # premises one proof may ask; beyond that the rest are unknown
-MAX_UNKNOWN = 4            # premises that ended unknown (time limits) before the rest are not asked
+MAX_UNKNOWN = 8            # premises that ended unknown (time limits) before the rest are not asked
 
 
 # ------------------------------------------------------------------------------ programs
