@@ -97,6 +97,10 @@ class Generated:
     def parts(self) -> tuple:
         return tuple(c.formula for c in self.conjuncts)
 
+    def text(self, printer=to_infix) -> str:
+        """The invariant in cut order (``And`` would sort its conjuncts)."""
+        return " & ".join(printer(c.formula) for c in self.conjuncts)
+
 
 # ------------------------------------------------------------------------------ the search
 
@@ -246,8 +250,7 @@ class _Generation:
             return False
         kept = list(self.accepted)
         for c in reversed(self.accepted):
-            if len(kept) == 1 or self.late() or \
-                    any(k.proof_pass > c.proof_pass for k in kept if k is not c):
+            if len(kept) == 1 or any(k.proof_pass > c.proof_pass for k in kept if k is not c):
                 continue
             fewer = [k for k in kept if k is not c]
             smaller = yield from self.post_holds(fewer)

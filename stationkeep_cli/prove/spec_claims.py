@@ -230,8 +230,41 @@ def safety_plan(model: HybridModel, prop: SafetyProperty, depends: tuple) -> Gen
                            attempts=attempts, counterexample=dict(run.state),
                            counterexample_time=run.time, reason=run.reason, **common)
     verdict, why = _failed_premises(premises, results, proofs, run)
-    return ClaimResult(verdict=verdict, method=method, attempts=attempts, reason=why,
-                       witness=run, **common)
+    offer = yield from _generated_offer(model, prop)
+    return ClaimResult(verdict=verdict, method=method, attempts=attempts,
+                       reason=f"{why}; {offer}" if offer else why, witness=run, **common)
+
+
+# the generator's budget for an invariant offered in place of one that is not inductive, and
+# its stages (the given invariant's conjuncts first)
+OFFER_SECONDS = 30.0
+OFFER_STAGES = ("atoms", "integrals", "darboux")
+
+
+def _generated_offer(model: HybridModel, prop: SafetyProperty) -> Generator:
+    """The given invariant is not shown inductive: a generated one (invgen.py, the given
+    conjuncts tried first) that proves the claim, as text for the reason ("" when none)."""
+    import time
+    from dataclasses import replace
+
+    from .invgen import Guess, generation_plan, spec_problem
+    from .invariance import conjuncts
+    if prop.mode_invariants is not None:
+        return ""
+    try:
+        problem = spec_problem(model, replace(prop, invariant=None))
+    except ValueError:
+        return ""
+    given = tuple(Guess(c, "a conjunct of the given invariant", "given")
+                  for c in conjuncts(prop.invariant))
+    out = yield from generation_plan(
+        problem, prefix=f"safety/{prop.name}/offer", stages=OFFER_STAGES, given=given,
+        provenance=Provenance("safety", lemma=prop.name, premise="offer"),
+        deadline=time.monotonic() + OFFER_SECONDS)
+    if not out.closed:
+        return ""
+    return (f"the given invariant is not shown inductive; a generated one proves the claim "
+            f"(skverify invariant): invariant: {out.text()}")
 
 
 def _failed_premises(premises, results, proofs: dict, run) -> tuple:
