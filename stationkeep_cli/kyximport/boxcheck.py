@@ -30,9 +30,9 @@ INVARIANCE_BUDGET = 4      # as check.py: one invariance search may use this man
 def invariant_candidates(req: CandidateRequest, problem: BoxProblem,
                          hints: bool = True) -> list:
     """The invariants to try for a loop (``req.kind == "loop"``) or an ODE, in order: the
-    annotations (given), the tactics' loop(...)/dC(...) formulas (given, unless ``hints`` is
-    off), for an ODE the invariant of the loop around it, then the guesses (the goal after
-    it, the precondition, both)."""
+    annotations (given), for an ODE the invariant of the loop around it, the tactics'
+    loop(...)/dC(...) formulas (given, unless ``hints`` is off), then the guesses (the goal
+    after it, the precondition, both; for an ODE also the tests on the way to it)."""
     out: list = []
 
     def add(source, formula, given=True):
@@ -59,15 +59,16 @@ def invariant_candidates(req: CandidateRequest, problem: BoxProblem,
     if req.node.cuts:
         add("@invariant on the ODE (differential cuts in order, then the goal)",
             sympy.And(*req.node.cuts, *then))
+    outer = req.loop_invariants[:1]
+    if outer:
+        add("the invariant of the loop around the ODE", outer[0])
     if hints and problem.cut_hints:
+        # the tactic's cuts belong to some ODE of the entry: tried after the loop invariant
         add("dC/diffInvariant in the tactic (cuts in order, then the goal)",
             sympy.And(*problem.cut_hints, *then))
         if len(problem.cut_hints) > 1:
             for h in problem.cut_hints:
                 add("one dC/diffInvariant of the tactic, then the goal", sympy.And(h, *then))
-    outer = req.loop_invariants[:1]
-    if outer:
-        add("the invariant of the loop around the ODE", outer[0])
     if req.tests:
         add("the tests before the ODE & the loop invariant (guess)",
             sympy.And(*req.tests, *(outer or then)), False)
