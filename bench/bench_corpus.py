@@ -69,6 +69,20 @@ def _fmt(v) -> str:
     return f"{v:.2f}" if isinstance(v, float) else str(v)
 
 
+def _print_first_and_false(rows: list) -> None:
+    """The basic + essential sets' proved count (issue 13's target) and every entry reported
+    false, with its counterexample (to be read: a true entry reported false is unsound)."""
+    first = [r for r in rows if r["archive"] in FIRST]
+    if first:
+        print(f"{' + '.join(r['archive'] for r in first)}: "
+              f"{sum(r['proved'] for r in first)} of {sum(r['entries'] for r in first)} proved")
+    for r in rows:
+        for o in r["outcomes"]:
+            if o["verdict"] == "false":
+                print(f"    false: {r['archive']} {o['entry']}: {o['counterexample']}"
+                      f"{'' if o['time'] in (None, '0') else ', t = ' + o['time']}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("paths", nargs="*")
@@ -130,6 +144,7 @@ def main(argv=None) -> int:
         total[k] = round(total[k], 2)
     total["unk cpu %"] = round(100 * unknown_cpu / total["cpu s"], 1) if total["cpu s"] else 0.0
     print(f"{'TOTAL':<40}" + "".join(f"{_fmt(total[k]):>8}" for k in COLS))
+    _print_first_and_false(rows)
     try:
         load = " load average %.1f %.1f %.1f;" % os.getloadavg()
     except OSError:
