@@ -313,7 +313,7 @@ def _after_jump(t, state: Mapping) -> dict:
     return new
 
 
-def _exact_root(poly, r: float, lo, hi):
+def _exact_root(poly, lo, hi):
     """The rational root of ``poly`` (in t alone) in (lo, hi), if it has one."""
     if poly.free_symbols - {TIME}:
         return None
@@ -332,7 +332,7 @@ def _jump_segment(mode: HybridMode, exact: dict, t, when, atom, k: int):
         return Segment(mode.name, exact, when, float(when), t)
     poly = sympy.expand((atom.lhs - atom.rhs).xreplace(_flow_from(mode, exact)))
     lo, hi = _bracket(when)
-    rational = _exact_root(poly, when, lo, hi)
+    rational = _exact_root(poly, lo, hi)
     if rational is not None:
         return Segment(mode.name, exact, rational, float(rational), t)
     return Segment(mode.name, exact, sympy.Symbol(f"tau{k + 1}", real=True), when, t,
