@@ -48,6 +48,7 @@ __all__ = ["JumpingRun", "Segment", "HybridMode", "jumping_run", "jumping_refuta
 MAX_JUMPS = 12                # a run with more jumps is not looked for (Zeno runs among them)
 OPTIONS = 4                   # jumps tried per segment (the earliest first)
 BUDGET = 200                  # segments followed per initial state
+EXACT_TIMES = 3               # jump times written in radicals in the report (then: ~ decimals)
 HORIZON = 50.0                # the longest flow of one segment
 ROOT_WIDTH = 1e-7             # half-width of a jump time's rational interval (relative)
 NUMERIC_TOLERANCE = 1e-9      # |atom| below this (scaled) at an event: on the boundary
@@ -142,14 +143,14 @@ class JumpingRun:
                 continue
             poly, lo, hi = s.root
             value = None
-            if all(sym in known for sym in poly.free_symbols - {TIME}):
+            small = len(known) < EXACT_TIMES and sympy.degree(poly, TIME) <= 2
+            if small and all(sym in known for sym in poly.free_symbols - {TIME}):
                 try:
                     roots = sympy.roots(sympy.Poly(poly.xreplace(known), TIME))
                 except (sympy.PolynomialError, NotImplementedError, ValueError):
                     roots = {}
                 near = [r for r in roots if r.is_real and lo < sympy.N(r, 30) < hi]
-                value = sympy.nsimplify(near[0]) if len(near) == 1 and near[0].is_algebraic \
-                    else (near[0] if len(near) == 1 else None)
+                value = sympy.radsimp(near[0]) if len(near) == 1 else None
             if value is not None:
                 known[s.duration] = value
             out.append(value)
