@@ -274,8 +274,11 @@ def _links(model: HybridModel) -> str:
                      if v.abstracts is not None)
 
 
-def transfer_text(model: HybridModel, klass: Classification, witness: dict) -> str:
-    """What was proved about the original system (the scope note of a transferred claim)."""
+def transfer_text(model: HybridModel, klass: Classification, witness: dict,
+                  verbose: bool = False) -> str:
+    """What was proved about the original system (the scope note of a transferred claim);
+    the original initial state that shows it is not vacuous only with ``verbose`` (which state
+    a decider finds first may vary)."""
     hyps = " & ".join(conjunct_text(model, a) for _, a in klass.restricts)
     follows = ", ".join(conjunct_text(model, a) for _, a in klass.follows)
     state = ", ".join(f"{v.name}={format_value(witness[v.name])}" for v in model.variables
@@ -284,4 +287,5 @@ def transfer_text(model: HybridModel, klass: Classification, witness: dict) -> s
     text += f" from its initial states with {hyps} (hypothesis)" if hyps else ""
     if follows:
         text += f"; {follows} follow{'s' if len(klass.follows) == 1 else ''} from the links"
-    return text + f"; not vacuous (e.g. {state})"
+    return text + "; not vacuous" + (f" (e.g. {state})" if verbose else
+                                     " (an original initial state is checked exactly)")

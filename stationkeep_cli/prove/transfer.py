@@ -89,6 +89,8 @@ def transferred_safety(model: HybridModel, prop: SafetyProperty, plan: Generator
                if vres.verdict is Verdict.REFUTED and vres.counterexample else None)
     if witness is not None and klass.sound and model.abstractions():
         claim.notes = (transfer_text(model, klass, witness),)
+        claim.rule = claim.rule or (claim.method + "; " +
+                                    transfer_text(model, klass, witness, verbose=True))
     elif witness is None and claim.notes:
         claim.notes = claim.notes + ("no original initial state was exhibited: the claim "
                                      "may be vacuous for the original system",)
