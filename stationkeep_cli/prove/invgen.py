@@ -187,45 +187,61 @@ class _Generation:
         results = yield obs
         return [g for g, r in zip(guesses, results) if r.verdict is Verdict.PROVED]
 
-    def proof_pass(self, methods: tuple) -> Generator:
-        """Sub-plan: one pass over the pending guesses, each proved invariant in every mode
-        (by any of ``methods``) with the accepted conjuncts cut into the domain; accepts
-        those proved.  Returns whether one was accepted."""
-        cut = [c.formula for c in self.accepted]
+    def mode_plans(self, g: Guess, cut: list, methods: tuple) -> Generator:
+        """Sub-plan: the invariance searches of guess ``g`` in every mode (each of ``methods``)
+        with ``cut`` in the domains; returns their outcomes, mode by mode."""
+        self.count += 1
+        return parallel([invariance_plan(
+            ODE(o.field, sympy.And(o.domain, *cut), o.context, o.gens, o.ideal, o.mode),
+            g.formula, prefix=f"{self.prefix}/g{self.count}/{o.mode or 'ode'}/{m}",
+            provenance=self.provenance, method=m) for o in self.problem.odes for m in methods])
+
+    def accept(self, g: Guess, outs: list, methods: tuple) -> bool:
+        """Keep ``g`` when some method proved it in every mode."""
         odes = self.problem.odes
+        per_mode = [outs[i * len(methods):(i + 1) * len(methods)] for i in range(len(odes))]
+        proofs = [next((x for x in mine if x.proved), None) for mine in per_mode]
+        if any(p is None for p in proofs):
+            return False
+        self.accepted.append(Conjunct(g.formula, g.found_by, g.stage, {
+            (o.mode or "ode"): p.rule for o, p in zip(odes, proofs)}, self.passes))
+        self.out.attempts += [(a.obligation, a.result) for p in proofs for a in p.attempts
+                              if a.used]
+        return True
+
+    def proof_pass(self, methods: tuple, chunk: int | None = None) -> Generator:
+        """Sub-plan: one pass over the pending guesses, each proved invariant in every mode
+        (by any of ``methods``) with the conjuncts accepted before the pass cut into the
+        domain; accepts those proved.  With ``chunk``: that many guesses at a time, and the
+        pass ends after the first group that accepts one (or past the deadline).  Returns
+        whether one was accepted."""
+        cut = [c.formula for c in self.accepted]
         self.passes += 1
-        plans = []
-        for g in self.pending:
-            self.count += 1
-            plans.append(parallel([invariance_plan(
-                ODE(o.field, sympy.And(o.domain, *cut), o.context, o.gens, o.ideal, o.mode),
-                g.formula, prefix=f"{self.prefix}/g{self.count}/{o.mode or 'ode'}/{m}",
-                provenance=self.provenance, method=m) for o in odes for m in methods]))
-        outcomes = yield from parallel(plans)
-        still = []
-        for g, outs in zip(self.pending, outcomes):
-            per_mode = [outs[i * len(methods):(i + 1) * len(methods)] for i in range(len(odes))]
-            proofs = [next((x for x in mine if x.proved), None) for mine in per_mode]
-            if all(p is not None for p in proofs):
-                self.accepted.append(Conjunct(g.formula, g.found_by, g.stage, {
-                    (o.mode or "ode"): p.rule for o, p in zip(odes, proofs)}, self.passes))
-                self.out.attempts += [(a.obligation, a.result) for p in proofs
-                                      for a in p.attempts if a.used]
-            else:
-                still.append(g)
-        progress = len(still) < len(self.pending)
+        todo, still, progress = list(self.pending), [], False
+        size = chunk or max(1, len(todo))
+        while todo:
+            group, todo = todo[:size], todo[size:]
+            outcomes = yield from parallel([self.mode_plans(g, cut, methods) for g in group])
+            for g, outs in zip(group, outcomes):
+                if self.accept(g, outs, methods):
+                    progress = True
+                else:
+                    still.append(g)
+            if chunk and (progress or self.late()):
+                still += todo
+                break
         self.pending = still
         return progress
 
     def saturate(self, lzz: bool) -> Generator:
-        """Sub-plan: proof passes (the cheap rules; then, with ``lzz``, the complete one) while
-        a pass accepts a guess.  Returns whether some guess was accepted."""
+        """Sub-plan: proof passes (the cheap rules; then, with ``lzz``, the complete one, two
+        guesses at a time) while a pass accepts a guess.  Returns whether one was accepted."""
         any_new = False
         while self.pending and not self.late():
             if (yield from self.proof_pass(CHEAP_METHODS)):
                 any_new = True
                 continue
-            if not lzz or self.late() or not (yield from self.proof_pass(("lzz",))):
+            if not lzz or self.late() or not (yield from self.proof_pass(("lzz",), chunk=2)):
                 break
             any_new = True
         return any_new
