@@ -81,7 +81,7 @@ def automaton_spec_data(box: BoxProblem, invariant) -> dict:
     state = list(ode.variables)
     discrete = sorted({x for _, r in jumps for x in r} - set(state), key=lambda s: s.name)
     used = set(pre.free_symbols) | set(post.free_symbols) | set(invariant.free_symbols)
-    used |= set(ode.domain.free_symbols).union(*[sympy.sympify(e).free_symbols
+    used |= set(ode.domain.free_symbols).union(*[sympy.sympify(e, strict=True).free_symbols
                                                  for _, e in ode.field])
     for g, r in jumps:
         used |= set().union(*[c.free_symbols for c in g], *[e.free_symbols for e in r.values()

@@ -505,7 +505,7 @@ class _Prover:
             from .runs import closed_form
             t = sympy.Symbol("t__ode", real=True)
             xs = node.variables
-            others = set().union(*[sympy.sympify(f).free_symbols for _, f in node.field]) - set(xs)
+            others = set().union(*[sympy.sympify(f, strict=True).free_symbols for _, f in node.field]) - set(xs)
             gens = tuple(xs) + tuple(sorted(others, key=lambda s: s.name))
             try:
                 sol = closed_form(dict(node.field), gens, t=t, deadline=time.monotonic() + 2)
@@ -620,9 +620,9 @@ def _moved(f, st: _State, sub: dict, xs) -> sympy.Expr:
     symbol, its value in ``st``."""
     vals = dict(st.values)
     m = {}
-    for s in sympy.sympify(f).free_symbols:
+    for s in sympy.sympify(f, strict=True).free_symbols:
         m[s] = sub[s] if s in xs else vals.get(s, s)
-    return sympy.expand(sympy.sympify(f).xreplace(m))
+    return sympy.expand(sympy.sympify(f, strict=True).xreplace(m))
 
 
 # ------------------------------------------------------------------------------ refutation
@@ -718,7 +718,7 @@ class _Refuter(_Prover):
             return None
         syms = set(post.free_symbols) | set(node.domain.free_symbols) | set(node.variables)
         for _, f in node.field:
-            syms |= sympy.sympify(f).free_symbols
+            syms |= sympy.sympify(f, strict=True).free_symbols
         start = self.run_start(st, syms)
         if start is None:
             return None
