@@ -66,7 +66,7 @@ from .base import Result, Verdict, exact_sign, Undecided, falsifies
 from . import procs
 from .procs import Child, become_subreaper, kill_descendants, kill_tree
 
-__all__ = ["Decider", "Stopped", "CHOICES", "qepcad_suits", "canonical", "split", "simplify",
+__all__ = ["Decider", "CHOICES", "qepcad_suits", "canonical", "split", "simplify",
            "sample_counterexample", "cache_directory"]
 
 CHOICES = ("auto", "all", "z3", "cvc5", "qepcad")
@@ -1027,10 +1027,6 @@ def _kill_all(workers: list) -> None:
     workers.clear()
 
 
-class Stopped(RuntimeError):
-    """A decision asked of a stopped Decider."""
-
-
 class Decider:
     """Decides batches of obligations (see the module docstring).  ``backend``: "auto" (race the
     installed backends), "all" (every installed backend, verdicts combined), or one of "z3",
@@ -1064,7 +1060,6 @@ class Decider:
                       "cache_part_hits": 0, "sampled": 0, "time_limits": 0,
                       "wall_seconds": 0.0}
         self._workers: list[_Worker] = []
-        self._stopped = False
         self._finalizer = weakref.finalize(self, _kill_all, self._workers)
 
     # -- context manager -------------------------------------------------------------------
@@ -1078,14 +1073,6 @@ class Decider:
     def close(self) -> None:
         """Kill every worker (and everything below it); idempotent."""
         _kill_all(self._workers)
-
-    def stop(self) -> None:
-        """Kill every worker and start no new one: a decision under way in another thread ends
-        with an error (``Stopped``, or the closed pipes' ``OSError``), any later one raises
-        ``Stopped`` (Ctrl-C while a helper thread decides)."""
-        self._stopped = True
-        self.close()
-
     # -- deciding --------------------------------------------------------------------------
     def _cfg(self) -> dict:
         return {"choice": self.backend, "names": self.names, "timeout_s": self.timeout_s,
@@ -1096,8 +1083,6 @@ class Decider:
         results: list = [None] * len(obs)
         if not obs:
             return []
-        if self._stopped:
-            raise Stopped("the decider was stopped")
         started = time.monotonic()
         try:
             return self._decide(obs, results)
@@ -1127,13 +1112,8 @@ class Decider:
                     if idle:
                         w = idle.pop()
                     else:
-                        if self._stopped:
-                            raise Stopped("the decider was stopped")
                         w = _Worker(self._workers)
                         self._workers.append(w)
-                        if self._stopped:      # stop() ran in another thread meanwhile
-                            self.close()
-                            raise Stopped("the decider was stopped")
                     i = queue.popleft()
                     ob = obs[i]
                     t0 = time.monotonic()

@@ -91,7 +91,8 @@ def check(spec, as_json, junit, timeout, backend, jobs, no_cache, only, verbose,
         if memo_key and _replay(memo_key, junit):
             return
 
-    from ..prove.spec_claims import claim_ids, interrupted_claims, select
+    from ..prove.plans import drive
+    from ..prove.spec_claims import claim_ids, interrupted_claims, model_plan, select
     from ..report import exit_code, render_json, render_junit, render_text
 
     model = load_model(spec)
@@ -113,7 +114,7 @@ def check(spec, as_json, junit, timeout, backend, jobs, no_cache, only, verbose,
     interrupted = False
     try:
         with decider:
-            claims = _decide_claims(model, tuple(only), recorder)
+            claims = drive(model_plan(model, tuple(only)), recorder)
     except KeyboardInterrupt:
         interrupted = True
         claims = interrupted_claims(model, _listable(model, tuple(only)), recorder.decided)
@@ -174,44 +175,6 @@ def _replay(key: str, junit: Path | None) -> bool:
     sys.exit(hit["exit"])
 
 
-def _decide_claims(model, only: tuple, recorder: "Recorder") -> list:
-    """The claims' verdicts (``model_plan`` over the recorder).  Without ``--only``, the
-    reachability obligations are built in this thread (the existence search and the LZZ chains:
-    seconds of CPU, before any of them can be decided) while a helper thread already decides the
-    other claims over the decider's workers; the recorder keeps those answers, and the whole plan,
-    which asks for the very same obligations again, gets them from it.  Ctrl-C stops the decider
-    (the helper thread's decisions end with it)."""
-    import threading
-
-    from ..prove.plans import drive
-    from ..prove.spec_claims import claim_ids, model_plan
-    others = [c for c in claim_ids(model, reachability=False)]
-    ahead = None
-    if not only and others and "reachability" in (model.spec.data or {}):
-        ahead = threading.Thread(target=_decide_ahead, args=(model, tuple(others), recorder),
-                                 name="skverify-decide-ahead", daemon=True)
-        ahead.start()
-    try:
-        if ahead is not None:
-            claim_ids(model)                    # builds the reachability obligations
-            ahead.join()
-        return drive(model_plan(model, only), recorder)
-    except BaseException:
-        recorder.decider.stop()
-        raise
-
-
-def _decide_ahead(model, ids: tuple, recorder: "Recorder") -> None:
-    """Decide the claims ``ids`` (their answers stay in the recorder); any failure is left to
-    the whole plan, which meets it again in the main thread."""
-    from ..prove.plans import drive
-    from ..prove.spec_claims import model_plan
-    try:
-        drive(model_plan(model, ids), recorder)
-    except Exception:  # noqa: BLE001 - the main thread's plan raises it again, or decides again
-        pass
-
-
 def _listable(model, only: tuple) -> tuple:
     """The claims an interrupted run lists: ``only``, without the reachability claims while
     their obligations are not built (listing them would build them first, after Ctrl-C)."""
@@ -226,28 +189,16 @@ def _listable(model, only: tuple) -> tuple:
 
 class Recorder:
     """A decider that remembers every (obligation, result) it has returned (the table so far,
-    when a run is interrupted), and serves an obligation it has decided before (the same id,
-    closed formula, kind and time limit) from that answer."""
+    when a run is interrupted)."""
 
     def __init__(self, decider):
         self.decider = decider
         self.decided: list = []
-        self.kept: dict = {}
-
-    @staticmethod
-    def _key(ob) -> tuple:
-        return (ob.id, ob.closed_formula, ob.kind, ob.time_limit)
 
     def decide(self, obligations):
-        obligations = list(obligations)
-        keys = [self._key(ob) for ob in obligations]
-        todo = [i for i, k in enumerate(keys) if k not in self.kept]
-        fresh = self.decider.decide([obligations[i] for i in todo]) if todo else []
-        for i, r in zip(todo, fresh):
-            self.kept[keys[i]] = r
-            self.decided.append((obligations[i], r))
-        answers = dict(zip(todo, fresh))
-        return [answers[i] if i in answers else self.kept[k] for i, k in enumerate(keys)]
+        results = self.decider.decide(obligations)
+        self.decided.extend(zip(obligations, results))
+        return results
 
 
 @click.command(epilog=EXIT_CODES)

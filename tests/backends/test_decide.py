@@ -393,20 +393,6 @@ def test_close_is_idempotent_and_kills_the_workers():
             os.waitpid(pid, os.WNOHANG)                  # reaped: gone
 
 
-def test_a_stopped_decider_starts_no_worker_and_refuses_decisions():
-    d = Decider("z3", timeout_s=10, jobs=1, cache=False)
-    assert d.decide([_ob(x ** 2 >= 0)])[0].verdict is Verdict.PROVED
-    pids = [wk.pid for wk in d._workers]
-    d.stop()
-    assert d._workers == []
-    for pid in pids:
-        with pytest.raises(ChildProcessError):
-            os.waitpid(pid, os.WNOHANG)
-    with pytest.raises(decide.Stopped):
-        d.decide([_ob(x ** 2 + 1 > 0)])
-    assert d._workers == []
-
-
 def test_the_head_start_decides_in_the_worker_and_rechecks_counterexamples():
     """z3's head start runs without a child process; its counterexamples are re-checked like
     every backend's (a true and a false part)."""

@@ -1,0 +1,22 @@
+"""An interrupted ``check`` lists the claims it can name without building anything more: the
+reachability claims only once their obligations are built (commands/check.py ``_listable``;
+listing them used to build them first, seconds of CPU after Ctrl-C)."""
+from __future__ import annotations
+
+from stationkeep_cli.commands.check import _listable
+from stationkeep_cli.commands.support import load_model
+from stationkeep_cli.obligations.reach import obligations_built
+from stationkeep_cli.prove.spec_claims import claim_ids
+
+
+def test_an_interrupted_run_lists_reachability_claims_only_once_they_are_built():
+    model = load_model(None)
+    assert not obligations_built(model)
+    early = _listable(model, ())
+    assert early and not any(c.startswith("reachability") for c in early)
+    assert set(early) == set(claim_ids(model, reachability=False))
+    assert _listable(model, ("safety/",)) == tuple(c for c in early if c.startswith("safety/"))
+    assert _listable(model, ("reachability",)) == ("-",)
+    claim_ids(model)                          # builds them
+    assert obligations_built(model)
+    assert _listable(model, ()) == ()
