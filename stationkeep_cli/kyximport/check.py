@@ -15,6 +15,8 @@ parts ``J_1 & ... & J_n``), ``C`` the parameter facts, ``Q_m``/``G_m`` the domai
 
 The candidates are tried in order until one is proved; once an entry has spent UNKNOWN_BUDGET x
 timeout in obligations that ended unknown, the remaining candidates are not tried (unknown).
+When none is proved and no counterexample is found, an invariant is generated (generated.py,
+prove/invgen.py) and checked like the others (``--no-hints`` drops the given ones first).
 
 Verdicts (of the entry, a claim; its obligations are only the premises of one method):
 
@@ -67,6 +69,9 @@ INVARIANCE_BUDGET = 4
 # once the invariance searches of an entry have spent this many times --timeout in obligations
 # that ended unknown, its remaining invariant candidates are not tried (verdict unknown)
 UNKNOWN_BUDGET = 4
+# the invariant generator (generated.py) of an entry with no candidate proved: no new stage
+# after this many times --timeout (its worker is killed at about twice that)
+GENERATION_BUDGET = 4
 
 
 @dataclass
@@ -148,8 +153,10 @@ def _result_of(value, ob_id: str) -> Result:
 
 
 class _Planner:
-    def __init__(self, imp: Imported, backend: str, timeout: float, use_lzz: bool):
+    def __init__(self, imp: Imported, backend: str, timeout: float, use_lzz: bool,
+                 generate: bool = True):
         self.imp = imp
+        self.generate = generate          # no candidate proved: generate one (generated.py)
         self.backend = backend
         self.timeout = timeout
         self.use_lzz = use_lzz
@@ -397,7 +404,40 @@ class _Planner:
         refuted, sim = yield from self._counterexample_run(base)
         if refuted is not None:
             return refuted
-        return self._not_proved(tried, sim, base)
+        why = ""
+        if self.generate:
+            gen, why = yield from self._generated(tried)
+            if gen is not None:
+                out = self._proved(gen, tried, base)
+                given = [c for c, _ in tried if c.given]
+                if given:
+                    out.reason += (f"; the given invariant {self.text(given[0].invariant)} "
+                                   f"({given[0].source}) is not shown inductive")
+                return out
+        out = self._not_proved(tried, sim, base)
+        if why:
+            out.reason += f"; {why}"
+        return out
+
+    def _generated(self, tried: list):
+        """Sub-plan: no candidate is proved and no counterexample found: an invariant generated
+        by prove/invgen.py (generated.py, in a worker, GENERATION_BUDGET x timeout), then checked
+        like every candidate; returns (it when proved -- it joins imp.candidates -- or None,
+        why not)."""
+        from .generated import generated_candidate
+        task = Task("stationkeep_cli.kyximport.generated:generated_task",
+                    (self.imp, self.backend, self.timeout, GENERATION_BUDGET * self.timeout),
+                    (2 * GENERATION_BUDGET + 1) * self.timeout, label="generated")
+        (out,) = yield [task]
+        if isinstance(out, TaskFailed):
+            return None, f"the invariant generator did not finish ({out.kind})"
+        cand = generated_candidate(out)
+        if cand is None:
+            return None, f"no invariant generated: {out['reason']}"
+        self.imp.candidates.append(cand)
+        res = yield from self.candidate(cand, len(self.imp.candidates))
+        tried.append((cand, res))
+        return (cand, "") if res[0] else (None, "the generated invariant is not proved here")
 
     def _backend_text(self) -> str:
         """The backends that decided this entry's obligations so far, joined by ``+``."""
@@ -522,17 +562,18 @@ def _cex_line(cex: dict | None) -> str:
 
 
 def plan_entry(imp: Imported, *, backend: str = "z3", timeout: float = 10.0,
-               use_lzz: bool | None = None):
-    """The plan (a generator, see runner.py) that decides one imported entry."""
+               use_lzz: bool | None = None, generate: bool = True):
+    """The plan (a generator, see runner.py) that decides one imported entry (``generate``:
+    when no candidate is proved, the invariant generator runs)."""
     if use_lzz is None:
         from .tasks import lzz_available
         use_lzz = lzz_available()
-    return _Planner(imp, backend, timeout, use_lzz).plan()
+    return _Planner(imp, backend, timeout, use_lzz, generate).plan()
 
 
-def _box_plan(problem: BoxProblem, backend: str, timeout: float):
+def _box_plan(problem: BoxProblem, backend: str, timeout: float, hints: bool = True):
     """The plan of a box-fragment entry (boxcheck.py), its outcome as an :class:`Outcome`."""
-    fields = yield from plan_box_entry(problem, backend=backend, timeout=timeout)
+    fields = yield from plan_box_entry(problem, backend=backend, timeout=timeout, hints=hints)
     return Outcome(**fields)
 
 
@@ -607,9 +648,13 @@ def _skipped_outcome(s: Skipped) -> Outcome:
 def check_imported(items: list, *, jobs: int = 1, timeout: float = 10.0, backend: str = "z3",
                    on_done: Callable[[Outcome], None] | None = None,
                    use_lzz: bool | None = None, inline: bool = False,
-                   decider=None) -> tuple[list, bool]:
+                   decider=None, hints: bool = True,
+                   generate: bool = True) -> tuple[list, bool]:
     """Imported/Skipped items -> ([Outcome] in archive order, interrupted?).  ``decider``: a
-    ``backends.Decider`` that decides the single obligations (runner.run_plans)."""
+    ``backends.Decider`` that decides the single obligations (runner.run_plans).  ``hints``
+    False: every @invariant and tactic invariant is ignored (generated.without_hints);
+    ``generate``: the invariant generator runs for entries with no candidate proved."""
+    from .generated import without_hints
     outcomes: dict = {}
     plans = {}
     for it in items:
@@ -617,9 +662,12 @@ def check_imported(items: list, *, jobs: int = 1, timeout: float = 10.0, backend
             outcomes[it.index] = _skipped_outcome(it)
             continue
         if isinstance(it, BoxProblem):
-            plans[it.index] = _box_plan(it, backend, timeout)
+            plans[it.index] = _box_plan(it, backend, timeout, hints)
             continue
-        plans[it.index] = plan_entry(it, backend=backend, timeout=timeout, use_lzz=use_lzz)
+        if not hints:
+            it = without_hints(it)
+        plans[it.index] = plan_entry(it, backend=backend, timeout=timeout, use_lzz=use_lzz,
+                                     generate=generate)
     by_index = {it.index: it for it in items}
     if on_done is not None:
         for o in sorted(outcomes.values(), key=lambda o: o.index):
@@ -669,7 +717,7 @@ def check_imported(items: list, *, jobs: int = 1, timeout: float = 10.0, backend
 def check_archive(path, *, jobs: int = 1, timeout: float = 10.0, backend: str = "z3",
                   on_done: Callable[[Outcome], None] | None = None,
                   use_lzz: bool | None = None, text: str | None = None,
-                  decider=None) -> ArchiveReport:
+                  decider=None, hints: bool = True, generate: bool = True) -> ArchiveReport:
     """Import every entry of an archive and decide it (see the module docstring)."""
     start, cpu = time.perf_counter(), time.process_time()
     file = str(path)
@@ -677,7 +725,8 @@ def check_archive(path, *, jobs: int = 1, timeout: float = 10.0, backend: str = 
         text = read_archive(path)
     items = convert_archive(text, file)
     outcomes, interrupted = check_imported(items, jobs=jobs, timeout=timeout, backend=backend,
-                                           on_done=on_done, use_lzz=use_lzz, decider=decider)
+                                           on_done=on_done, use_lzz=use_lzz, decider=decider,
+                                           hints=hints, generate=generate)
     used = time.process_time() - cpu + sum(o.cpu_seconds for o in outcomes)
     return ArchiveReport(file, outcomes, time.perf_counter() - start, interrupted, used)
 

@@ -106,7 +106,9 @@ def by_entry(outcomes):
 @pytest.fixture(scope="module")
 def archive_outcomes():
     items = convert_archive(ARCHIVE, "a.kyx")
-    outcomes, interrupted = check_imported(items, jobs=2, timeout=10)
+    # without the invariant generator: these tests are about the hints and guesses (the
+    # generator has its own, tests/kyximport/test_generated.py)
+    outcomes, interrupted = check_imported(items, jobs=2, timeout=10, generate=False)
     assert not interrupted
     return items, by_entry(outcomes)
 
