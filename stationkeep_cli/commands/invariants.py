@@ -625,7 +625,7 @@ def invariant_command(spec, claim, entry, degree, timeout_s, budget_s, as_json):
 
     Exit status: 0 an invariant that implies the postcondition was found and proved; 1 none
     found (the proved conjuncts are listed); 2 bad input (spec, archive, unknown claim or
-    entry).
+    entry); 130 interrupted (Ctrl-C).
     """
     is_kyx = spec is not None and spec.suffix in (".kyx", ".kya")
     if is_kyx:
@@ -650,7 +650,11 @@ def invariant_command(spec, claim, entry, degree, timeout_s, budget_s, as_json):
             problem = spec_problem(model, prop)
         except ValueError as exc:
             raise DarbouxUsageError(str(exc)) from None
-    out = _generate(problem, what.replace(" ", "_"), degree, timeout_s, budget_s)
+    try:
+        out = _generate(problem, what.replace(" ", "_"), degree, timeout_s, budget_s)
+    except KeyboardInterrupt:
+        click.echo("interrupted", err=True)
+        raise click.exceptions.Exit(130) from None
     snippet = (_kyx_annotation(imp, out) if is_kyx else "\n".join(_spec_snippet(prop, out))) \
         if out.closed else ""
     if as_json:
