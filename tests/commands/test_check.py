@@ -53,11 +53,15 @@ def test_a_false_claim_exits_1_with_its_counterexample(tmp_path):
 
 
 def test_not_proved_is_exit_1_and_names_the_failing_premise(tmp_path):
+    # one run for the text report and the JUnit file (a not-proved claim costs its refutation
+    # searches: seconds)
     spec = write(tmp_path, mutate(default_text(), "invariant: d^2 + 2*d*h <= 0", "invariant: d <= 2"))
-    r = run("check", str(spec), "--timeout", "3", *SPINE)
+    out = tmp_path / "report.xml"
+    r = run("check", str(spec), "--junit", str(out), "--timeout", "3", *SPINE)
     assert r.exit_code == 1
     assert "NOT PROVED  safety/station_keeping" in r.output
     assert "safety/station_keeping/post fails at" in r.output
+    _junit_one_case_per_claim(out)
 
 
 def test_check_json_shape():
@@ -76,11 +80,8 @@ def test_check_json_shape():
             "counterexample", "cached"} <= set(ob)
 
 
-def test_junit_one_case_per_claim(tmp_path):
-    spec = write(tmp_path, mutate(default_text(), "invariant: d^2 + 2*d*h <= 0", "invariant: d <= 2"))
-    out = tmp_path / "report.xml"
-    r = run("check", str(spec), "--junit", str(out), "--timeout", "3", *SPINE)
-    assert r.exit_code == 1
+def _junit_one_case_per_claim(out):
+    """The JUnit file of the run above: one test case per claim, the failed obligation."""
     root = ET.parse(out).getroot()
     cases = root.findall(".//testcase")
     assert [c.get("name") for c in cases] == ["abstraction", "coherence", "safety/station_keeping"]
