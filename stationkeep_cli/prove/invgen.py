@@ -60,6 +60,9 @@ __all__ = ["Problem", "Guess", "Conjunct", "Generated", "generation_plan", "STAG
 STAGES = ("atoms", "integrals", "darboux", "lyapunov", "sos")
 # the rules tried on every candidate of a stage; LZZ (complete, dearer) once every stage is done
 CHEAP_METHODS = ("dW", "dI", "darboux", "barrier")
+# LZZ's conditions (Lie chains, Groebner bases) are built in this process, with no deadline:
+# only tried on systems with at most this many state variables and parameters
+MAX_LZZ_VARIABLES = 4
 
 
 @dataclass(frozen=True)
@@ -295,7 +298,12 @@ class _Generation:
             self.pending += kept
             if (yield from self.saturate(False)) and (yield from self.closes()):
                 return self.finish(True, run, t0)
-        if self.pending and not self.late() and (yield from self.saturate(True)) \
+        lzz = len(self.problem.state) + len(self.problem.parameters) <= MAX_LZZ_VARIABLES
+        if self.pending and not lzz:
+            self.out.notes.append(f"LZZ not tried on the candidates: more than "
+                                  f"{MAX_LZZ_VARIABLES} variables (its conditions are built "
+                                  f"in this process, without a time limit)")
+        if lzz and self.pending and not self.late() and (yield from self.saturate(True)) \
                 and (yield from self.closes()):
             return self.finish(True, run, t0)
         return self.finish(False, run, t0)
