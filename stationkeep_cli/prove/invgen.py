@@ -89,7 +89,8 @@ class Generated:
     passed_init: int = 0               # candidates that init implies
     stages: tuple = ()                 # the stages run
     seconds: float = 0.0
-    attempts: list = field(default_factory=list)   # (Obligation, Result) of the proof
+    # (Obligation, Result): the proofs of the conjuncts accepted (also of those left out) and post
+    attempts: list = field(default_factory=list)
     notes: list = field(default_factory=list)
 
     @property
