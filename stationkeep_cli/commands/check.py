@@ -66,7 +66,7 @@ def make_decider(backend: str, timeout: float, jobs, no_cache: bool):
 @click.option("--falsify", "falsify_n", type=click.IntRange(min=0), default=0, metavar="N",
               help="Before the proof, simulate N seeded samples per claim (safety invariants, "
                    "reachability lemmas); a trajectory that breaks one is reported as "
-                   "refuted-by-simulation (exit 1) and saved. Never counts as a proof.")
+                   "violated-in-simulation (exit 1) and saved. Never counts as a proof.")
 @click.option("--seed", "seed", type=int, default=0, show_default=True,
               help="Seed of --falsify's samples (runs are reproducible).")
 @click.option("--falsify-dir", "falsify_dir", type=click.Path(path_type=Path, file_okay=False),
@@ -102,10 +102,10 @@ def check(spec, as_json, junit, timeout, backend, jobs, no_cache, only, verbose,
     if only and not select(model, tuple(only)):
         raise SpecError(f"--only {' '.join(only)}: no claim matches (the claims are: "
                         f"{', '.join(claim_ids(model))})", file=model.source)
-    refuted_by_simulation = False
+    violated_in_simulation = False
     if falsify_n:   # simulation first: a counterexample trajectory, never a proof
         from ..commands.sim import run_falsification
-        ftext, fjson, refuted_by_simulation = run_falsification(model, falsify_n, seed,
+        ftext, fjson, violated_in_simulation = run_falsification(model, falsify_n, seed,
                                                                 falsify_dir, only=only)
         if not as_json:
             click.echo(ftext + "\n")
@@ -141,7 +141,7 @@ def check(spec, as_json, junit, timeout, backend, jobs, no_cache, only, verbose,
     junit_text = render_junit(model.source, claims) if junit else None
     if junit:
         write_atomic(junit, junit_text)
-    status = max(exit_code(claims, interrupted), 1 if refuted_by_simulation else 0)
+    status = max(exit_code(claims, interrupted), 1 if violated_in_simulation else 0)
     if memo_key and not interrupted and all(c.verdict.value != "unknown" for c in claims):
         from ..commands.memo import store_report
         store_report(memo_key, report, status, {"junit": junit_text})

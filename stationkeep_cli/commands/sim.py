@@ -90,7 +90,7 @@ def render_trajectory(model, traj, start_text: str, goal: str | None, until: flo
                 lines.append(f"  {k}: holds from the start and is never left")
             elif v[0][0] == 0.0:
                 lines.append(f"  {k}: holds at the start and is LEFT at t={v[0][1]:.6g} "
-                             f"(refuted-by-simulation)")
+                             f"(violated-in-simulation)")
             else:
                 left = [b for a, b in v if b is not None]
                 lines.append(f"  {k}: entered at t={v[0][0]:.6g}"
@@ -167,7 +167,7 @@ def simulate_command(spec, start, until, cartesian, as_json, csv_file, constants
     ball with c < 1: 50 jumps within 0.001 time units; cut with a message).
 
     Exit status: 0 simulated; 1 a safety invariant that held at the start was left
-    (refuted-by-simulation); 2 bad input (unknown variable in --from, incoherent state, spec).
+    (violated-in-simulation); 2 bad input (unknown variable in --from, incoherent state, spec).
     Simulation uses floating point and proves nothing.
     """
     from ..sim.simspec import cartesian_spec, simulation_spec
@@ -224,7 +224,7 @@ def run_falsification(model, n: int, seed: int, outdir: Path, *, only=()) -> tup
                                                indent=1))
             entry["files"] = [str(csv_path), str(json_path)]
             where = f"{model.source}:{r.claim.line}" if r.claim.line else model.source
-            lines.append(f"refuted-by-simulation  {r.claim.id:<{width}}  {r.counterexamples}/"
+            lines.append(f"violated-in-simulation  {r.claim.id:<{width}}  {r.counterexamples}/"
                          f"{r.samples} trajectories  {r.seconds:6.2f}s")
             lines.append(f"         {where}: {r.first.message}")
             lines.append(f"         trajectory: {csv_path} , {json_path}")

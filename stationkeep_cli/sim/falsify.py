@@ -1,6 +1,7 @@
 """Falsification by simulation (no I/O): seeded samples of initial states, simulated, checked
-against the spec's claims.  A trajectory that breaks a claim is a concrete counterexample
-(*refuted-by-simulation*); finding none proves nothing.
+against the spec's claims.  A trajectory that breaks a claim is *violated-in-simulation*: floating
+point evidence, never a refutation (the engine's "false" needs an exactly certified run); finding
+none proves nothing.
 
 Claims:
 
@@ -82,7 +83,7 @@ class ClaimResult:
     @property
     def status(self) -> str:
         if self.counterexamples:
-            return "refuted-by-simulation"
+            return "violated-in-simulation"
         return "not-falsified" if self.samples else "no-samples"
 
     def to_json(self) -> dict:

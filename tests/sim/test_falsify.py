@@ -54,7 +54,7 @@ def test_claims_of_the_default_spec():
 def test_a_false_invariant_is_refuted_by_a_trajectory(text):
     model = _model(text)
     (res,) = falsify(model, 6, seed=0, only=["safety"])
-    assert res.status == "refuted-by-simulation"
+    assert res.status == "violated-in-simulation"
     assert res.counterexamples >= 1
     f = res.first
     assert f.kind == "left-invariant"
@@ -81,7 +81,7 @@ def test_lemmas_hold_within_their_time_bound_and_a_false_epsilon_is_refuted():
     # epsilon 1 instead of s/2: the bound d0 is shorter than the flow needs from some starts
     bad = _model(mutate(default_text(), "progress: d, epsilon: s/2}", "progress: d, epsilon: 1}"))
     (res,) = falsify(bad, 10, seed=0, only=["reachability/reach1"])
-    assert res.status == "refuted-by-simulation"
+    assert res.status == "violated-in-simulation"
     assert res.first.kind == "missed-target"
     assert "p(x0)/epsilon" in res.first.message
 
@@ -95,10 +95,10 @@ def test_check_falsify_reports_saves_and_exits_1(tmp_path):
     assert r.exit_code == 1
     first = r.stdout.splitlines()[0]
     assert first.startswith("falsify: 4 seeded samples per claim (seed 0)")
-    assert "refuted-by-simulation  safety/station_keeping" in r.stdout
-    assert r.stdout.index("refuted-by-simulation") < r.stdout.index("safety/station_keeping/init")
+    assert "violated-in-simulation  safety/station_keeping" in r.stdout
+    assert r.stdout.index("violated-in-simulation") < r.stdout.index("safety/station_keeping/init")
     data = json.loads((out / "safety-station_keeping.json").read_text())
-    assert data["status"] == "refuted-by-simulation"
+    assert data["status"] == "violated-in-simulation"
     assert max(data["trajectory"]["samples"]["d"]) > 2
     header = (out / "safety-station_keeping.csv").read_text().splitlines()[0]
     assert header.startswith("t,mode,d,phi")
@@ -114,15 +114,15 @@ def test_check_falsify_json_and_a_true_claim(tmp_path):
     assert not list(tmp_path.iterdir())               # nothing saved when nothing is refuted
 
 
-def test_the_papers_open_domain_chain_is_refuted_by_simulation():
+def test_the_papers_open_domain_chain_is_violated_in_simulation():
     """With the paper's strict 2*g > s, lemma 1's target lies on the boundary of its mode's open
     domain and lemma 2's target outside the turn domain: no dL run reaches them."""
     model = build_model(load_spec(PAPER))
     res = {r.claim.id: r for r in falsify(model, 3, seed=0, only=["reachability"])}
-    assert res["reachability/reach1"].status == "refuted-by-simulation"
+    assert res["reachability/reach1"].status == "violated-in-simulation"
     assert res["reachability/reach1"].first.kind == "target-only-on-boundary"
     assert "2*g > s fails" in res["reachability/reach1"].first.message
-    assert res["reachability/reach2"].status == "refuted-by-simulation"
+    assert res["reachability/reach2"].status == "violated-in-simulation"
     assert res["reachability/reach3"].status == "not-falsified"
 
 
