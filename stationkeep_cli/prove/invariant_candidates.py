@@ -108,8 +108,7 @@ def atom_guesses(problem: Problem) -> list:
             out.append(Guess(f, f"the {what} itself", "atoms"))
     for what, f in sources:
         for a in _atoms(f):
-            if a.rel_op != "!=":
-                out.append(Guess(a, f"an atom of the {what}", "atoms"))
+            out.append(Guess(a, f"an atom of the {what}", "atoms"))
             for s in _both_signs(a.lhs):
                 out.append(Guess(s, f"a sign of an atom's polynomial of the {what}", "atoms"))
     return out
