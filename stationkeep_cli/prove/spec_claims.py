@@ -166,6 +166,13 @@ def _generated_safety(model: HybridModel, prop: SafetyProperty, depends: tuple) 
         problem = spec_problem(model, prop)
     except ValueError as exc:
         return _no_invariant(model, prop, depends, f"no invariant given ({exc})")
+    # a false claim is shown false before any invariant is searched for (the generator could
+    # only spend its whole budget on it)
+    refutations, hit, run = yield from _refute_safety(model, prop, f"safety/{prop.name}",
+                                                      list(model.initial_modes))
+    false = _refuted(refutations, hit, run, _claim_fields(model, prop, depends, {}))
+    if false is not None:
+        return false
     out = yield from generation_plan(
         problem, prefix=f"safety/{prop.name}/generated",
         provenance=Provenance("safety", lemma=prop.name, premise="generated"),
@@ -187,7 +194,6 @@ def safety_plan(model: HybridModel, prop: SafetyProperty, depends: tuple) -> Gen
     C = model.coherence
     base = f"safety/{prop.name}"
     line = model.spec.line("safety", prop.name, "invariant")
-    theorem = safety_theorem(model, prop)
     premises = safety_premises(model, prop)
     plans = [_batch(premises)]
     for m in model.modes.values():
@@ -200,10 +206,7 @@ def safety_plan(model: HybridModel, prop: SafetyProperty, depends: tuple) -> Gen
     proofs = dict(zip(model.modes, outcomes))
     attempts = fixed_attempts(premises, results) + [a for o in outcomes for a in o.attempts]
     method = f"loop invariant {_invariant_text(prop)}; " + _modes_text(proofs)
-    note = transfer_note(model)
-    common = dict(id=base, kind="safety", statement=theorem.statement, depends=depends,
-                  line=model.spec.line("safety", prop.name), proofs=proofs,
-                  assumptions=theorem.assumptions, notes=(note,) if note else ())
+    common = _claim_fields(model, prop, depends, proofs)
     if all(r.verdict is Verdict.PROVED for r in results) and all(o.proved for o in outcomes):
         return ClaimResult(verdict=ClaimVerdict.PROVED, method=method, attempts=attempts, **common)
     # the proof failed: is the claim false?
@@ -219,16 +222,9 @@ def safety_plan(model: HybridModel, prop: SafetyProperty, depends: tuple) -> Gen
             model, prop, base, seconds=JUMP_SEARCH_SECONDS, time_limit=REFUTATION_SECONDS)
         attempts += jumping
         run = jrun if jrun is not None and (jrun.certified or run is None) else run
-    if hit is not None:
-        att, when, why = hit
-        att.used = True
-        return ClaimResult(verdict=ClaimVerdict.FALSE, method="counterexample",
-                           attempts=attempts, counterexample=dict(att.result.counterexample),
-                           counterexample_time=when, reason=why, **common)
-    if run is not None and run.certified:
-        return ClaimResult(verdict=ClaimVerdict.FALSE, method=f"counterexample run ({run.method})",
-                           attempts=attempts, counterexample=dict(run.state),
-                           counterexample_time=run.time, reason=run.reason, **common)
+    false = _refuted(attempts, hit, run, common)
+    if false is not None:
+        return false
     verdict, why = _failed_premises(premises, results, proofs, run)
     offer = yield from _generated_offer(model, prop)
     return ClaimResult(verdict=verdict, method=method, attempts=attempts,
@@ -285,6 +281,31 @@ def _failed_premises(premises, results, proofs: dict, run) -> tuple:
     if run is not None:
         reasons.insert(0, run.reason)
     return (ClaimVerdict.UNKNOWN if undecided else ClaimVerdict.NOT_PROVED), "; ".join(reasons)
+
+
+def _claim_fields(model: HybridModel, prop: SafetyProperty, depends: tuple, proofs: dict) -> dict:
+    """What every verdict of a safety claim carries: its statement, scope note, line."""
+    theorem = safety_theorem(model, prop)
+    note = transfer_note(model)
+    return dict(id=f"safety/{prop.name}", kind="safety", statement=theorem.statement,
+                depends=depends, line=model.spec.line("safety", prop.name), proofs=proofs,
+                assumptions=theorem.assumptions, notes=(note,) if note else ())
+
+
+def _refuted(attempts: list, hit, run, common: dict) -> ClaimResult | None:
+    """The claim is false when a refutation obligation found a counterexample (``hit``) or a
+    violating run was certified exactly; else None."""
+    if hit is not None:
+        att, when, why = hit
+        att.used = True
+        return ClaimResult(verdict=ClaimVerdict.FALSE, method="counterexample",
+                           attempts=attempts, counterexample=dict(att.result.counterexample),
+                           counterexample_time=when, reason=why, **common)
+    if run is not None and run.certified:
+        return ClaimResult(verdict=ClaimVerdict.FALSE, method=f"counterexample run ({run.method})",
+                           attempts=attempts, counterexample=dict(run.state),
+                           counterexample_time=run.time, reason=run.reason, **common)
+    return None
 
 
 def _refute_safety(model: HybridModel, prop: SafetyProperty, base: str,

@@ -144,7 +144,7 @@ DEFAULT_SAFETY = """  station_keeping:
 def test_check_generates_the_missing_invariant(tmp_path, post, proved):
     """skverify check on a safety claim without invariant: the generator runs; the true claim
     is proved with the generated level set, the false one (d grows from 1/2 where g < 0) is
-    not."""
+    false, found before the generator runs."""
     from spectext import default_text, mutate, run, write
     text = mutate(default_text(), DEFAULT_SAFETY, NEAR.replace("POST", post))
     r = run("check", str(write(tmp_path, text)), "--only", "safety/near")
@@ -152,5 +152,6 @@ def test_check_generates_the_missing_invariant(tmp_path, post, proved):
     if proved:
         assert line.startswith("PROVED") and "generated loop invariant d^2 + 2*d*h <= -1/4" \
             in line, r.output
-    else:
-        assert not line.startswith("PROVED"), r.output
+    else:     # refuted before any invariant is searched for: d grows at once where g < 0
+        assert line.startswith("FALSE"), r.output
+        assert "generated" not in line
