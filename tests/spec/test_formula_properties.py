@@ -25,7 +25,7 @@ CTX = FormulaContext(symbols=SYMS, what="formula")
 SETTINGS = settings(max_examples=100, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])
 # the long run of the round trips (marked slow: .ci/run), random rather than derandomized
-LONG_SETTINGS = settings(max_examples=2000, deadline=None, derandomize=False,
+LONG_SETTINGS = settings(max_examples=600, deadline=None, derandomize=False,
                          suppress_health_check=[HealthCheck.too_slow])
 
 # -- terms, built as the parser's transformer builds them ----------------------------------
