@@ -780,8 +780,11 @@ class BoxProblem:
                 f"box-fragment rules")
 
 
-def _ast_bound(node, out: set) -> set:
-    """The dL names an AST may change (assignments, ODEs) or bind (quantifiers)."""
+def _ast_bound(node, out: set, progs: dict | None = None) -> set:
+    """The dL names an AST may change (assignments, ODEs) or bind (quantifiers); a program
+    constant by its definition in ``progs`` (the reader has expanded them: not recursive)."""
+    if isinstance(node, A.ProgramConst) and node.name in (progs or {}):
+        return _ast_bound(progs[node.name], out, progs)
     if isinstance(node, (A.Assign, A.AssignAny)) and isinstance(node.target, A.Var):
         out.add(dl_name(node.target.name, node.target.index))
     elif isinstance(node, A.AtomicODE):
@@ -791,7 +794,7 @@ def _ast_bound(node, out: set) -> set:
     for v in getattr(node, "__dict__", {}).values():
         for w in (v if isinstance(v, tuple) else (v,)):
             if isinstance(w, (A.Program, A.Formula, A.AtomicODE, A.Annotation)):
-                _ast_bound(w, out)
+                _ast_bound(w, out, progs)
     return out
 
 
@@ -921,8 +924,9 @@ def convert_box_entry(entry: A.Entry, *, index: int = 0, file: str | None = None
     from ..kyx.to_sympy import clear_denominators
     blocks = _definition_blocks(entry, shared)
     tr = _Translator(_symbol_table(entry, blocks), definitions_table(shared, entry.definitions))
-    problem = _DLReader(tr, _program_definitions(blocks)).formula(entry.problem)
-    bound = _ast_bound(entry.problem, set())
+    progs = _program_definitions(blocks)
+    problem = _DLReader(tr, progs).formula(entry.problem)
+    bound = _ast_bound(entry.problem, set(), progs)
     pre = _top_precondition(problem)
     signs = _known_signs(pre, {tr.table[n].name for n in bound if n in tr.table})
     problem = map_formulas(problem, lambda f: clear_denominators(f, signs))

@@ -94,6 +94,18 @@ def test_conversion_reads_the_box_fragment(outcomes):
                for a in div.precondition.atoms(sympy.core.relational.Relational))
 
 
+def test_a_sign_is_not_assumed_of_a_symbol_a_program_constant_changes():
+    # B > 0 holds before ctrl only: ctrl sets B := -1, so x/B > 0 may not become x > 0
+    # (it was proved: the changed symbols were read from the problem before ctrl was expanded)
+    text = """ArchiveEntry "false: ctrl changes B"
+Definitions HP ctrl ::= { B := -1; x := 1; }; End.
+ProgramVariables Real x; Real B; End.
+Problem B > 0 -> [ctrl;] x/B > 0 End.
+End."""
+    (item,) = convert_archive(text, "c.kyx")
+    assert isinstance(item, Skipped) and "division by B" in item.reason
+
+
 @pytest.mark.parametrize("entry", ["assign", "nested boxes and any value", "forall",
                                    "loop induction through an assignment",
                                    "division by a positive parameter"])
