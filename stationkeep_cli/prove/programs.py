@@ -345,7 +345,9 @@ class _Prover:
         self.run_questions = 0
 
     def fresh(self, var) -> sympy.Symbol:
-        s = sympy.Symbol(f"{var.name}__{next(self.counter)}", real=True)
+        # three underscores: no dL name has them (``x__1`` is ``x_`` with index 1, a program
+        # variable of its own), so the symbol is fresh
+        s = sympy.Symbol(f"{var.name}___{next(self.counter)}", real=True)
         self.fresh_symbols.add(s)
         return s
 

@@ -16,6 +16,7 @@ from stationkeep_cli.prove.programs import Test as Check
 from .conftest import InProcessZ3
 
 x, y, v, g, c, h, H, t = sympy.symbols("x y v g c h H t", real=True)
+x_1 = sympy.Symbol("x__1", real=True)     # the dL name x__1 (x_ with index 1)
 
 
 def guesses(req):
@@ -60,6 +61,10 @@ RULES = [
     # the substitution must not capture: [y := x][x := y + 1] x > y  is  x + 1 > x
     ("no capture", Box(Seq((Assign(y, x), Assign(x, y + 1))), x > y), True),
     ("no capture false", Box(Seq((Assign(y, x), Assign(x, y - 1))), x > y), False),
+    # a fresh symbol is not a program variable's (the dL name x__1 is x_ with index 1)
+    ("fresh name taken false", imp(sympy.Eq(x_1, 0), Box(AssignAny(x), sympy.Eq(x, 0))),
+     False),
+    ("fresh name taken forall false", imp(sympy.Eq(x_1, 0), Forall(x, sympy.Eq(x, 0))), False),
 ]
 
 
