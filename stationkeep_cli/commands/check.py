@@ -222,6 +222,7 @@ def generate(spec, outdir, timeout, backend, jobs, no_cache):
     model = load_model(spec)
     with make_decider(backend, timeout, jobs, no_cache) as decider:
         claims = drive(model_plan(model), decider)
+    model = _with_generated_invariants(model, claims)
     obligations = archive_obligations(model, claims)
     proofs = {c.id: c.proofs for c in claims}
     archives = render_archives(model, obligations, proofs)
@@ -232,14 +233,27 @@ def generate(spec, outdir, timeout, backend, jobs, no_cache):
         write_atomic(path, text)
         click.echo(str(path))
     _echo_programs(model)
-    unstated = {f"safety/{p.name}" for p in model.safety.values() if p.invariant is None}
+    unstated = {f"safety/{p.name}" for p in model.safety.values() if p.invariant is None}  # none found
     for c in claims:
         if c.id in unstated:
-            click.echo(f"warning: {c.id}: the spec gives no invariant; no ArchiveEntry is "
-                       f"written for it (only the Lemmas of its proof, if any)", err=True)
+            click.echo(f"warning: {c.id}: the spec gives no invariant and none was generated; "
+                       f"no ArchiveEntry is written for it (only the Lemmas of its proof, if any)",
+                       err=True)
         elif c.kind == "safety" and c.verdict.value != "proved":
             click.echo(f"warning: {c.id} is {c.verdict} here; its archive entry uses ODE(1) "
                        f"where no rule proved a mode", err=True)
+
+
+def _with_generated_invariants(model, claims):
+    """The model with each invariant the tool generated (the spec gave none) written in, so
+    that its archive entry states and uses it."""
+    from dataclasses import replace
+    found = {c.id: c.invariant for c in claims if c.invariant is not None}
+    if not found:
+        return model
+    safety = {n: (replace(p, invariant=found[f"safety/{n}"]) if p.invariant is None
+                  and f"safety/{n}" in found else p) for n, p in model.safety.items()}
+    return replace(model, safety=safety)
 
 
 def _echo_programs(model) -> None:

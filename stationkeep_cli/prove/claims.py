@@ -67,6 +67,7 @@ class ClaimResult:
     notes: tuple = ()
     witness: object = None             # a run seen violating the claim in a simulation only
     rule: str = ""                     # the whole proof rule, when ``method`` abbreviates it
+    invariant: object = None           # a loop invariant the tool generated (spec gave none)
 
     @property
     def used(self) -> list:

@@ -184,6 +184,7 @@ def _generated_safety(model: HybridModel, prop: SafetyProperty, depends: tuple) 
                                                   mode_invariants=None), depends)
     how = "; ".join(f"{to_infix(c.formula)}: {c.found_by}" for c in out.conjuncts)
     claim.method = f"generated {claim.method}"
+    claim.invariant = out.invariant
     claim.rule = f"{claim.method} (the spec gives no invariant; found: {how})"
     return claim
 

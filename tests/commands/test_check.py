@@ -196,3 +196,18 @@ def test_a_run_seen_only_in_simulation_is_not_false_and_is_saved(tmp_path):
     saved = json.loads((runs / "safety-small.json").read_text())
     assert saved["verdict"] == "not proved" and saved["trajectory"]
     assert (runs / "safety-small.csv").read_text().startswith("t,x\n")
+
+
+def test_generate_states_the_invariant_the_tool_generated(tmp_path):
+    """A safety claim without `invariant:` gets an ArchiveEntry whose loop uses the invariant
+    that check generated and proved (it had none, with a warning)."""
+    from stationkeep_cli.kyx.parser import parse_archive
+    spec = write(tmp_path, "name: rot\nvariables: {x: {}, y: {}}\ndynamics: {x: -y, y: x}\n"
+                           "modes: {m: {control: {}, domain: \"true\"}}\nsafety:\n"
+                           "  p: {init: x = 1 & y = 0, post: x <= 2}\n")
+    r = run("generate", str(spec), "-o", str(tmp_path / "out"))
+    assert r.exit_code == 0, r.output
+    text = (tmp_path / "out" / "rot.kyx").read_text()
+    assert 'loop("x^2 + y^2 <= 1", 1)' in text and "no ArchiveEntry" not in r.output
+    assert any(e.name == "rot: safety p" and e.kind == "ArchiveEntry"
+               for e in parse_archive(text).entries)
