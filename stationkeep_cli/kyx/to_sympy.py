@@ -33,7 +33,7 @@ from ..errors import Unsupported
 from . import ast as A
 
 __all__ = ["Unsupported", "Definition", "definitions_table", "dl_name", "term_to_sympy",
-           "formula_to_sympy", "KYX_MATH", "clear_denominators"]
+           "formula_to_sympy", "KYX_MATH", "clear_denominators", "check_divisors"]
 
 # the functions of KeYmaera X's kyx.math package (and the legacy built-ins): never polynomial
 KYX_MATH = frozenset({"abs", "min", "max", "sqrt", "div", "exp", "e", "sin", "cos", "pi", "tan",
@@ -75,8 +75,9 @@ def definitions_table(*blocks) -> dict[str, Definition]:
 
 
 class _Translator:
-    def __init__(self, symbols, definitions, strict, polynomial):
+    def __init__(self, symbols, definitions, strict, polynomial, divisors=None):
         self.symbols = symbols
+        self.divisors = divisors     # a list: every divisor as written (sympy cancels x/x)
         self.definitions = definitions or {}
         self.strict = strict
         self.polynomial = polynomial
@@ -157,6 +158,8 @@ class _Translator:
                     return a / b
                 if self.polynomial:
                     raise Unsupported(f"division by the non-constant term {b} (not polynomial)")
+                if self.divisors is not None:
+                    self.divisors.append(b)
                 return a / b
             if t.op == "^":
                 if not b.is_number:
@@ -168,6 +171,8 @@ class _Translator:
                         raise Unsupported(f"negative power {a}^{b} (not polynomial)")
                     if a == 0:
                         raise Unsupported("division by zero (0 to a negative power)")
+                    if self.divisors is not None and not a.is_number:
+                        self.divisors.append(a)
                 return a ** b
         if isinstance(t, A.DiffVar):
             raise Unsupported(f"differential symbol {dl_name(t.name, t.index)}'")
@@ -231,10 +236,11 @@ def term_to_sympy(ast, symbols: MutableMapping[str, sympy.Symbol] | None = None,
 
 def formula_to_sympy(ast, symbols: MutableMapping[str, sympy.Symbol] | None = None, *,
                      definitions: Mapping[str, Definition] | None = None, strict: bool = False,
-                     polynomial: bool = True) -> Boolean:
-    """A first-order dL formula -> an exact sympy Boolean (see the module docstring)."""
+                     polynomial: bool = True, divisors: list | None = None) -> Boolean:
+    """A first-order dL formula -> an exact sympy Boolean (see the module docstring);
+    ``divisors`` (a list, ``polynomial=False``) gets every non-constant divisor as written."""
     return _Translator({} if symbols is None else symbols, definitions, strict,
-                       polynomial).formula(ast)
+                       polynomial, divisors).formula(ast)
 
 
 def _denominator_sign(den, signs: Mapping) -> int | None:
@@ -250,6 +256,15 @@ def _denominator_sign(den, signs: Mapping) -> int | None:
             return None
         sign *= signs[base] ** int(exp)
     return sign
+
+
+def check_divisors(divisors, signs: Mapping) -> None:
+    """:class:`Unsupported` unless every divisor as written has a sign that ``signs`` fixes
+    (as for clear_denominators): sympy cancels ``x/x`` to 1 before a denominator is seen, and
+    ``x = 0 -> x/x > 0`` is not valid."""
+    for d in divisors:
+        if not d.is_number and _denominator_sign(sympy.expand(d), signs) is None:
+            raise Unsupported(f"division by {d}, whose sign the precondition does not fix")
 
 
 def clear_denominators(f, signs: Mapping):

@@ -431,12 +431,13 @@ class _Translator:
 
     table: _SymbolTable
     defs: dict
+    divisors: list = field(default_factory=list)   # of the rational terms (to_sympy)
 
     def formula(self, ast, what, polynomial=True):
         """A formula, an :class:`Unsupported` error prefixed with ``what`` (``polynomial=False``:
-        rational terms kept, see to_sympy)."""
+        rational terms kept, see to_sympy, their divisors collected)."""
         return _where(what, formula_to_sympy, ast, self.table, definitions=self.defs,
-                      polynomial=polynomial)
+                      polynomial=polynomial, divisors=None if polynomial else self.divisors)
 
     def term(self, ast, what):
         """A term, an :class:`Unsupported` error prefixed with ``what``."""
@@ -921,7 +922,7 @@ def convert_box_entry(entry: A.Entry, *, index: int = 0, file: str | None = None
                       why_not_spec: str = "") -> BoxProblem:
     """One parsed entry -> :class:`BoxProblem`; raises :class:`Unsupported` with the reason."""
     from ..prove.programs import map_formulas
-    from ..kyx.to_sympy import clear_denominators
+    from ..kyx.to_sympy import check_divisors, clear_denominators
     blocks = _definition_blocks(entry, shared)
     tr = _Translator(_symbol_table(entry, blocks), definitions_table(shared, entry.definitions))
     progs = _program_definitions(blocks)
@@ -929,6 +930,7 @@ def convert_box_entry(entry: A.Entry, *, index: int = 0, file: str | None = None
     bound = _ast_bound(entry.problem, set(), progs)
     pre = _top_precondition(problem)
     signs = _known_signs(pre, {tr.table[n].name for n in bound if n in tr.table})
+    check_divisors(tr.divisors, signs)
     problem = map_formulas(problem, lambda f: clear_denominators(f, signs))
     pre = _top_precondition(problem)
     used_interpreted = sorted(_interpreted_names(blocks) & set(tr.table))

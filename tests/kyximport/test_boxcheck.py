@@ -106,6 +106,16 @@ End."""
     assert isinstance(item, Skipped) and "division by B" in item.reason
 
 
+def test_a_division_sympy_cancels_still_needs_a_known_sign():
+    # x/x is 1 to sympy before its denominator is seen; x = 0 -> ... x/x > 0 was proved
+    text = """ArchiveEntry "false: x/x at x = 0"
+ProgramVariables Real x; End.
+Problem x = 0 -> [x := x + 1; x := x - 1;] x/x > 0 End.
+End."""
+    (item,) = convert_archive(text, "c.kyx")
+    assert isinstance(item, Skipped) and "division by x" in item.reason
+
+
 @pytest.mark.parametrize("entry", ["assign", "nested boxes and any value", "forall",
                                    "loop induction through an assignment",
                                    "division by a positive parameter"])
