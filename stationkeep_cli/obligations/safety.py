@@ -159,7 +159,7 @@ def safety_theorem(model: HybridModel, prop: SafetyProperty) -> Theorem:
     modes = " ++ ".join(f"{{f_{m} & {to_infix(model.modes[m].domain)}}}" for m in model.modes)
     return Theorem(
         id=f"safety/{prop.name}",
-        statement=(f"{'' if model.coherence is sympy.true else 'coherence & '}"
+        statement=(f"{_assumed(model)}{'' if model.coherence is sympy.true else 'coherence & '}"
                    f"{to_infix(prop.init)} -> [{{{modes}}}*] ({to_infix(prop.post)})"),
         obligations=(f"safety/{prop.name}/", "coherence/", "abstraction/"),
         rule=(("loop invariant " + to_infix(prop.invariant) if prop.invariant is not None
@@ -168,12 +168,20 @@ def safety_theorem(model: HybridModel, prop: SafetyProperty) -> Theorem:
         assumptions=())
 
 
+def _assumed(model: HybridModel) -> str:
+    """The assumptions on the symbolic constants, as the statement's first conjuncts ("" when
+    there are none): the claim is only stated, and proved, under them."""
+    facts = [to_infix(c.facts) for c in model.constants.values()
+             if c.symbolic and c.facts is not sympy.true]
+    return "".join(f"({f}) & " if " | " in f or "->" in f else f"{f} & " for f in facts)
+
+
 def _hybrid_theorem(model: HybridModel, prop: SafetyProperty) -> Theorem:
     """The statement of a claim about the automaton: its dL encoding with the mode variable q."""
     starts = " | ".join(f"q = {m}" for m in model.initial_modes)
     starts = starts if len(model.initial_modes) == 1 else f"({starts})"
-    pre = " & ".join(["coherence"] * (model.coherence is not sympy.true)
-                     + [to_infix(prop.init), starts])
+    pre = _assumed(model) + " & ".join(["coherence"] * (model.coherence is not sympy.true)
+                                       + [to_infix(prop.init), starts])
     if prop.invariant is None:
         inv = "a loop invariant to be found"
     elif prop.mode_invariants is None:

@@ -219,7 +219,9 @@ def test_the_statement_is_the_dl_encoding_with_the_mode_variable():
     from stationkeep_cli.obligations import build_theorems
     model = build_model(load_spec_text(BALL, "ball.yaml"))
     (theorem,) = build_theorems(model)
-    assert theorem.statement.startswith("h = H & v = 0 & q = fall -> [")
+    # the constants' assumptions first: the claim is stated (and proved) under them
+    assert theorem.statement.startswith("g > 0 & 0 <= c & c <= 1 & H >= 0 & h = H & v = 0 & "
+                                        "q = fall -> [")
     assert "{?q = fall; {h' = v, v' = -g & h >= 0}}" in theorem.statement
     assert "{?q = fall & h = 0 & v <= 0; v := -c*v; q := fall} ++ ?true" in theorem.statement
 
