@@ -656,6 +656,7 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
     blocks = _definition_blocks(entry, shared)
     progs = _program_definitions(blocks)
     tr = _Translator(_symbol_table(entry, blocks), defs)
+    _definitions_read_no_changed_variable(defs, _ast_bound(entry.problem, set(), progs))
     interpreted = _interpreted_names(blocks)
 
     pres, prog, post_ast = _split_problem(entry.problem)
@@ -799,6 +800,29 @@ def _ast_bound(node, out: set, progs: dict | None = None) -> set:
     return out
 
 
+def _ast_vars(node, out: set) -> set:
+    """The dL names of the variables an AST reads."""
+    if isinstance(node, A.Var):
+        out.add(dl_name(node.name, node.index))
+    for v in getattr(node, "__dict__", {}).values():
+        for w in (v if isinstance(v, tuple) else (v,)):
+            if isinstance(w, (A.Term, A.Formula, A.Program, A.AtomicODE)):
+                _ast_vars(w, out)
+    return out
+
+
+def _definitions_read_no_changed_variable(definitions: dict, bound: set) -> None:
+    """A definition whose body reads a variable the program changes is refused: expanding it
+    where it is used would read the changed value, and KeYmaera X's uniform substitution would
+    not expand it under that binder (``Real f() = x + 1`` with ``[x := 5;] f() = 1``)."""
+    for d in definitions.values():
+        read = _ast_vars(d.body, set()) - set(p for p in d.params if p is not None)
+        clash = sorted(read & bound)
+        if clash:
+            raise Unsupported(f"definition {d.name} reads {clash[0]}, which the program "
+                              f"changes (its expansion would not be the value it names)")
+
+
 @dataclass
 class _DLReader:
     """dL formulas and programs of one entry -> prove/programs.py objects."""
@@ -928,6 +952,7 @@ def convert_box_entry(entry: A.Entry, *, index: int = 0, file: str | None = None
     progs = _program_definitions(blocks)
     problem = _DLReader(tr, progs).formula(entry.problem)
     bound = _ast_bound(entry.problem, set(), progs)
+    _definitions_read_no_changed_variable(tr.defs, bound)
     pre = _top_precondition(problem)
     signs = _known_signs(pre, {tr.table[n].name for n in bound if n in tr.table})
     check_divisors(tr.divisors, signs)

@@ -116,6 +116,30 @@ End."""
     assert isinstance(item, Skipped) and "division by x" in item.reason
 
 
+@pytest.mark.parametrize("problem", ["x = 0 & f() = 1 -> [x := 5;] f() = 1",
+                                     "x = 0 -> [{x' = -1}] f() + 1 >= 1"])
+def test_a_definition_that_reads_a_changed_variable_is_refused(problem):
+    # f() = x + 1 names a value; expanded under [x := 5] it would read the new x (the first
+    # entry came out false, the second was read as x >= 0 under x' = -1)
+    text = f"""ArchiveEntry "f reads x"
+Definitions Real f() = x + 1; End.
+ProgramVariables Real x; End.
+Problem {problem} End.
+End."""
+    (item,) = convert_archive(text, "c.kyx")
+    assert isinstance(item, Skipped) and "definition f reads x" in item.reason
+
+
+def test_a_definition_over_constants_is_still_expanded():
+    text = """ArchiveEntry "f over A"
+Definitions Real A; Real f() = A + 1; End.
+ProgramVariables Real x; End.
+Problem A = 0 & x = 0 -> [x := 5;] f() = 1 End.
+End."""
+    (item,) = convert_archive(text, "c.kyx")
+    assert not isinstance(item, Skipped), item.reason
+
+
 @pytest.mark.parametrize("entry", ["assign", "nested boxes and any value", "forall",
                                    "loop induction through an assignment",
                                    "division by a positive parameter"])
