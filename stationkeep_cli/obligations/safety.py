@@ -30,7 +30,7 @@ from ..spec.model import HybridModel, SafetyProperty, Transition
 from ..spec.formula import to_infix
 from ..obligation import Obligation, Provenance, Theorem, implication
 
-__all__ = ["safety_premises", "safety_theorem", "transfer_note", "switches", "jump_ids",
+__all__ = ["mode_variable", "safety_premises", "safety_theorem", "transfer_note", "switches", "jump_ids",
            "is_hybrid", "program_text", "fresh_values"]
 
 
@@ -141,13 +141,14 @@ def program_text(model: HybridModel, prop: SafetyProperty | None = None) -> str:
     (README, "Transitions").  ``prop`` decides the any-to-any switches of a spec without
     transitions but with per-mode invariants."""
     steps = model.transitions if prop is None or model.has_transitions else switches(model, prop)
-    flows = " ++ ".join(f"{{?q = {m.name}; {_ode_text(model, m)}}}" for m in model.modes.values())
+    q = mode_variable(model)
+    flows = " ++ ".join(f"{{?{q} = {m.name}; {_ode_text(model, m)}}}" for m in model.modes.values())
     jumps = []
     for t in steps:
         guard = "" if t.guard is sympy.true else f" & {to_infix(t.guard)}"
         assigns = "".join(f"{x.name} := {'*' if e is None else to_infix(e)}; "
                           for x, e in t.reset.items())
-        jumps.append(f"{{?q = {t.source}{guard}; {assigns}q := {t.target}}}")
+        jumps.append(f"{{?{q} = {t.source}{guard}; {assigns}{q} := {t.target}}}")
     return f"{{{{{flows}}}; {{{' ++ '.join(jumps + ['?true'])}}}}}*"
 
 
@@ -168,6 +169,16 @@ def safety_theorem(model: HybridModel, prop: SafetyProperty) -> Theorem:
         assumptions=())
 
 
+def mode_variable(model: HybridModel) -> str:
+    """The name of the mode variable in printed statements: ``q``, or ``q_mode``, ``q_mode2``,
+    ... when the spec already uses that name."""
+    taken = set(model.symbols)
+    name, k = "q", 1
+    while name in taken:
+        name, k = ("q_mode" if k == 1 else f"q_mode{k}"), k + 1
+    return name
+
+
 def _assumed(model: HybridModel) -> str:
     """The assumptions on the symbolic constants, as the statement's first conjuncts ("" when
     there are none): the claim is only stated, and proved, under them."""
@@ -178,7 +189,8 @@ def _assumed(model: HybridModel) -> str:
 
 def _hybrid_theorem(model: HybridModel, prop: SafetyProperty) -> Theorem:
     """The statement of a claim about the automaton: its dL encoding with the mode variable q."""
-    starts = " | ".join(f"q = {m}" for m in model.initial_modes)
+    q = mode_variable(model)
+    starts = " | ".join(f"{q} = {m}" for m in model.initial_modes)
     starts = starts if len(model.initial_modes) == 1 else f"({starts})"
     pre = _assumed(model) + " & ".join(["coherence"] * (model.coherence is not sympy.true)
                                        + [to_infix(prop.init), starts])
@@ -187,7 +199,7 @@ def _hybrid_theorem(model: HybridModel, prop: SafetyProperty) -> Theorem:
     elif prop.mode_invariants is None:
         inv = "loop invariant " + to_infix(prop.invariant)
     else:
-        inv = "loop invariant " + " & ".join(f"(q = {m} -> {to_infix(f)})"
+        inv = "loop invariant " + " & ".join(f"({q} = {m} -> {to_infix(f)})"
                                              for m, f in prop.mode_invariants.items())
     return Theorem(
         id=f"safety/{prop.name}",

@@ -277,3 +277,14 @@ def test_a_spec_without_an_invariant_has_no_premises_and_an_unknown_claim():
     assert not any(k.startswith("safety/") for k in res)
     c = claims(text)["safety/low"]
     assert c.verdict is ClaimVerdict.UNKNOWN and c.reason.startswith("no invariant given")
+
+
+def test_a_variable_named_q_moves_the_mode_variable_aside():
+    """The statement's mode variable is q unless the spec uses q (then q_mode): `q = 0 & ...
+    & q = fall` was printed for a ball whose height is q."""
+    import re
+    from stationkeep_cli.obligations import build_theorems
+    text = re.sub(r"\bh\b", "q", BALL)
+    (theorem,) = build_theorems(build_model(load_spec_text(text, "ball.yaml")))
+    assert "q_mode = fall -> [" in theorem.statement and "?q_mode = fall;" in theorem.statement
+    assert "q := fall" not in theorem.statement and "q_mode := fall" in theorem.statement
