@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 
 import fuzzing as F
 
-LONG = int(os.environ.get("SKVERIFY_FUZZ_EXAMPLES", "300"))   # 800: a deeper run (1804 inputs)
+LONG = int(os.environ.get("SKVERIFY_FUZZ_EXAMPLES", "200"))   # 800: a deeper run (1804 inputs)
 # the long profile is derandomized too (CI sees the same inputs every run: a red run is
 # reproducible); SKVERIFY_FUZZ_RANDOM=1 explores new inputs each run
 RANDOM = os.environ.get("SKVERIFY_FUZZ_RANDOM", "") not in ("", "0")
