@@ -227,7 +227,7 @@ def safety_plan(model: HybridModel, prop: SafetyProperty, depends: tuple) -> Gen
     if false is not None:
         return false
     verdict, why = _failed_premises(premises, results, proofs, run)
-    offer = yield from _generated_offer(model, prop)
+    offer = yield from _generated_offer(model, prop, all(o.proved for o in outcomes))
     return ClaimResult(verdict=verdict, method=method, attempts=attempts,
                        reason=f"{why}; {offer}" if offer else why, witness=run, **common)
 
@@ -238,9 +238,10 @@ OFFER_SECONDS = 30.0
 OFFER_STAGES = ("atoms", "integrals", "darboux")
 
 
-def _generated_offer(model: HybridModel, prop: SafetyProperty) -> Generator:
-    """The given invariant is not shown inductive: a generated one (invgen.py, the given
-    conjuncts tried first) that proves the claim, as text for the reason ("" when none)."""
+def _generated_offer(model: HybridModel, prop: SafetyProperty, inductive: bool) -> Generator:
+    """The given invariant does not prove the claim (``inductive``: it is invariant in every
+    mode, so its init or post premise failed): a generated one (invgen.py, the given conjuncts
+    tried first) that proves the claim, as text for the reason ("" when none)."""
     import time
     from dataclasses import replace
 
@@ -260,7 +261,9 @@ def _generated_offer(model: HybridModel, prop: SafetyProperty) -> Generator:
         deadline=time.monotonic() + OFFER_SECONDS)
     if not out.closed:
         return ""
-    return (f"the given invariant is not shown inductive; a generated one proves the claim "
+    given_fails = ("is invariant in every mode but its init or post premise fails"
+                   if inductive else "is not shown inductive")
+    return (f"the given invariant {given_fails}; a generated one proves the claim "
             f"(skverify invariant): invariant: {out.text()}")
 
 

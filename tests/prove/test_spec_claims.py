@@ -152,3 +152,17 @@ def test_only_selects_claims_and_what_they_rest_on():
     assert select(model, ("safety/",)) == ["safety/station_keeping"]
     assert select(model, ("reachability/reach1",)) == ["reachability/reach1"]
     assert select(model, ("nothing",)) == []
+
+
+def test_an_inductive_invariant_too_weak_for_post_is_not_called_non_inductive(tmp_path):
+    """x^2 + y^2 <= 4 is invariant under the rotation but does not imply x <= 3/2: the reason
+    says its post premise fails (not "not shown inductive") and offers a generated one."""
+    from spectext import run, write
+    spec = write(tmp_path, "name: rot\nvariables: {x: {}, y: {}}\ndynamics: {x: -y, y: x}\n"
+                           "modes: {m: {control: {}, domain: \"true\"}}\nsafety:\n"
+                           "  p: {init: x = 1 & y = 0, invariant: x^2 + y^2 <= 4, "
+                           "post: x <= 3/2}\n")
+    r = run("check", str(spec))
+    assert r.exit_code == 1 and "NOT PROVED  safety/p" in r.output
+    assert "is invariant in every mode but its init or post premise fails" in r.output
+    assert "not shown inductive" not in r.output and "x^2 + y^2 <= 1" in r.output
