@@ -27,3 +27,10 @@ safety:
     init: h = H & v = 0
     invariant: 2*g*h <= 2*g*H - v^2 & h >= 0
     post: h <= H
+# Optional: simulation (floats; never a proof). Values for the symbolic constants, each checked
+# against its assumption; `skverify simulate models/bouncing_ball.yaml` bounces until the run
+# turns Zeno.
+simulation:
+  constants: {g: 981/100, c: 4/5, H: 5}
+  from: h=5, v=0
+  until: 12

@@ -29,3 +29,8 @@ safety:
     init: x^2 <= 1 & t = 0 & xs = x & u = -k*x
     invariant: u = -k*xs & x = xs + u*t & 0 <= t & t <= T & xs^2 <= 1
     post: x^2 <= 1
+# Optional: simulation (floats; never a proof), with a gain inside its assumption.
+simulation:
+  constants: {k: 3/2}
+  from: x=1, t=0, u=-3/2, xs=1
+  until: 5
