@@ -214,8 +214,11 @@ class _Painter:
         self.model = model
         self.sim = simulation_spec(model)
         self.plane = plane_of(model, self.sim)
-        self.equal = all(model.variable(v).range is None for v in (self.plane.x, self.plane.y))
         (x0, x1), (y0, y1) = self.plane.xlim, self.plane.ylim
+        # equal scale for Cartesian-like planes (no angle, spans of one order: a circle is a
+        # circle); a height against a velocity (spans 6 and 24) would be drawn as a sliver
+        self.equal = (all(model.variable(v).range is None for v in (self.plane.x, self.plane.y))
+                      and 1 / 3 <= (y1 - y0) / (x1 - x0) <= 3)
         if self.equal:                 # square cells on an equal-scale plane
             ny = max(50, int(round(grid * (y1 - y0) / (x1 - x0))))
         else:
