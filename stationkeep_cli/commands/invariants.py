@@ -266,26 +266,10 @@ def _level_candidates(model, W, init) -> list:
 
     import numpy as np
 
+    from ..prove.invariant_candidates import init_bound_levels
     from ..sim.falsify import sample_states
     from ..sim.numeric import CompiledTerm, constant_values
-    out = set()
-    for atom in sympy.And.make_args(init):
-        if isinstance(atom, (sympy.StrictLessThan, sympy.LessThan)):
-            e = sympy.expand(atom.lhs - atom.rhs)
-        elif isinstance(atom, (sympy.StrictGreaterThan, sympy.GreaterThan)):
-            e = sympy.expand(atom.rhs - atom.lhs)
-        else:
-            continue
-        terms = sympy.Add.make_args(e)
-        lead = next((t for t in terms if not t.is_number), None)
-        if lead is None:
-            continue
-        coeff, mono = lead.as_coeff_Mul()
-        a = sympy.expand(W).coeff(mono) / coeff if coeff != 0 else 0
-        if a.is_number and a > 0:
-            k = sympy.expand(W - a * e)
-            if k.is_number and k.is_real:
-                out.add(sympy.nsimplify(k) if not k.is_Rational else k)
+    out = {k if k.is_Rational else sympy.nsimplify(k) for k in init_bound_levels(W, init)}
     states, _ = sample_states(model, init, 400, np.random.default_rng(20170101))
     if states:
         f = CompiledTerm(W, model.state, constant_values(model))

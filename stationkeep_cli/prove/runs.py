@@ -49,7 +49,7 @@ from typing import Mapping, Sequence
 import sympy
 from sympy.logic.boolalg import Boolean, BooleanFalse, BooleanTrue
 
-from ..maths.truth import truth
+from ..maths.truth import truth, truth3
 
 __all__ = ["RunCounterexample", "closed_form", "violating_run", "sample_states", "TIME",
            "simplest_between"]
@@ -223,31 +223,6 @@ def _atoms(f) -> list:
                 go(a)
     go(f)
     return out
-
-
-def _eval3(f, atom_value):
-    """Three-valued (True / False / None = undecided) evaluation."""
-    if f is sympy.true or isinstance(f, BooleanTrue):
-        return True
-    if f is sympy.false or isinstance(f, BooleanFalse):
-        return False
-    if isinstance(f, sympy.core.relational.Relational):
-        return atom_value(f)
-    if isinstance(f, sympy.Not):
-        v = _eval3(f.args[0], atom_value)
-        return None if v is None else not v
-    if isinstance(f, sympy.Implies):     # not rebuilt as Or(Not(a), b): Not(x = y) is a new atom
-        a, b = (_eval3(g, atom_value) for g in f.args)
-        if a is False or b is True:
-            return True
-        return False if (a is True and b is False) else None
-    if isinstance(f, (sympy.And, sympy.Or)):
-        vals = [_eval3(a, atom_value) for a in f.args]
-        stop = isinstance(f, sympy.Or)     # True decides an Or, False an And
-        if stop in vals:
-            return stop
-        return None if None in vals else (not stop)
-    return None
 
 
 def _holds_sign(rel, sign: int) -> bool:
@@ -614,7 +589,7 @@ def _interval_search(sol: dict, t, point: dict, domain, post, deadline) -> sympy
             if lo != hi else iv.mpf(lo.numerator) / lo.denominator
 
     def domain_on(lo, hi, depth=0) -> bool | None:
-        v = _eval3(domain, lambda a: _iv_atom(a, exprs, tiv(lo, hi)))
+        v = truth3(domain, lambda a: _iv_atom(a, exprs, tiv(lo, hi)))
         if v is not None or depth > 12:
             return v
         if deadline is not None and time.monotonic() > deadline:
@@ -634,7 +609,7 @@ def _interval_search(sol: dict, t, point: dict, domain, post, deadline) -> sympy
             if ok is not True:
                 return None
         prev = tau
-        pv = _eval3(post, lambda a: _iv_atom(a, exprs, tiv(tau, tau)))
+        pv = truth3(post, lambda a: _iv_atom(a, exprs, tiv(tau, tau)))
         if pv is False:
             return _rational(tau)
     return None
@@ -671,7 +646,7 @@ def _num_holds(f, values: dict, num: dict, tol: float) -> bool | None:
         if isinstance(rel, sympy.Ne):
             return True if abs(d) > tol else None
         return None
-    return _eval3(f, atom)
+    return truth3(f, atom)
 
 
 def _simulate(field: dict, gens: tuple, point: dict, domain, post, deadline, horizon=10.0):
