@@ -287,13 +287,7 @@ class CartesianMap:
         return m
 
     def from_model(self, m):
-        c = self._from.scalar(*m)
-        for i, n in enumerate(self.names):
-            rng = self.cs.ranges.get(n)
-            if rng is not None:
-                lo, period = float(rng[0]), float(rng[1] - rng[0])
-                c[i] = (c[i] - lo) % period + lo
-        return c
+        return self.output(self._from.scalar(*m))      # angles wrapped into their ranges
 
     def model_field(self, mode, m):
         return self._polar.model_field(mode, m)
