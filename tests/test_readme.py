@@ -68,6 +68,28 @@ def test_the_readme_has_examples():
     assert all(cmd.startswith("skverify ") for cmd, _ in EXAMPLES)
 
 
+_SUMMARY = re.compile(r": (\d+)/(\d+) claims? proved")
+
+
+def check_exit_status(r) -> None:
+    """`check` exits 0 exactly when its summary says every claim is proved, else 1."""
+    (proved, total), = _SUMMARY.findall(r.stdout.rstrip("\n").splitlines()[-1])
+    assert r.exit_code == (0 if proved == total else 1), (r.exit_code, r.stdout)
+
+
+def whole_default_run(r) -> None:
+    """The default spec's whole run (seconds: it runs here only, test_check.py relies on it):
+    every claim proved, nothing assumed -- whatever the README's example shows."""
+    assert r.exit_code == 0, r.output
+    assert "CONDITIONAL" not in r.output and "assumes:" not in r.output
+    for claim in ("reachability/reach1", "reachability/reach2", "reachability/reach3",
+                  "reachability ", "reachability/special"):
+        assert f"PROVED      {claim}" in r.output
+
+
+FACTS = {"skverify check": whole_default_run}
+
+
 @pytest.mark.parametrize("cmd, expected", EXAMPLES, ids=[c for c, _ in EXAMPLES])
 def test_readme_example(cmd, expected, monkeypatch, tmp_path):
     monkeypatch.chdir(ROOT)
@@ -76,3 +98,10 @@ def test_readme_example(cmd, expected, monkeypatch, tmp_path):
     r = CliRunner().invoke(cli, args)
     got = r.stdout.rstrip("\n").splitlines()
     assert matches(expected, got), (f"README example `{cmd}` prints:\n" + r.stdout)
+    if args[0] == "check":
+        check_exit_status(r)
+    FACTS.get(cmd, lambda r: None)(r)
+
+
+def test_the_whole_default_run_is_an_example():
+    assert "skverify check" in dict(EXAMPLES)

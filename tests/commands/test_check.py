@@ -27,13 +27,8 @@ def test_check_default_exits_0_and_leads_with_claims():
     assert "3/3 claims proved" in r.output
 
 
-def test_check_whole_default_every_claim_proved_nothing_assumed():
-    r = run("check")
-    assert r.exit_code == 0, r.output
-    assert "CONDITIONAL" not in r.output and "assumes:" not in r.output
-    for claim in ("reachability/reach1", "reachability/reach2", "reachability/reach3",
-                  "reachability ", "reachability/special"):
-        assert f"PROVED      {claim}" in r.output
+# The whole default run (every claim proved, nothing assumed, exit 0) is the README's first
+# example: tests/test_readme.py asserts it there (whole_default_run), so that it runs once.
 
 
 def test_a_false_claim_exits_1_with_its_counterexample(tmp_path):
