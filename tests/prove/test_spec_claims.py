@@ -51,12 +51,8 @@ def test_default_spine_is_proved_with_the_papers_rules(run_plan):
         assert any(sympy.expand(c - e * g) == 0 for c in cof)
 
 
-def test_no_claim_is_proved_with_an_assumption(run_plan):
-    _, claims = claims_of(run_plan, default_text())
-    for c in claims.values():
-        assert not (c.verdict is ClaimVerdict.PROVED and c.assumptions), c.id
-        if c.assumptions:
-            assert c.verdict is ClaimVerdict.CONDITIONAL
+# The default spec's whole plan (every claim proved, none with an assumption: the report would
+# say "assumes:") runs once, as the README's first example (tests/test_readme.py).
 
 
 def test_lotka_volterra_is_proved_without_a_method(run_plan):
@@ -120,12 +116,8 @@ def test_post_not_implied_is_false_at_an_initial_state(run_plan):
     assert sympy.simplify(d ** 2 + 2 * d * h) == 0
 
 
-def test_a_weak_invariant_is_not_proved(run_plan):
-    text = mutate(default_text(), "invariant: d^2 + 2*d*h <= 0", "invariant: d <= 2")
-    _, claims = claims_of(run_plan, text, ("safety/",))
-    c = claims["safety/station_keeping"]
-    assert c.verdict is ClaimVerdict.NOT_PROVED
-    assert "safety/station_keeping/post fails at" in c.reason
+# A weak invariant (d <= 2) is not proved, naming its failing post premise:
+# tests/commands/test_check.py::test_not_proved_is_exit_1_and_names_the_failing_premise.
 
 
 def test_wrong_abstraction_is_not_proved_and_safety_rests_on_it(run_plan):
