@@ -65,6 +65,7 @@ from ..resources import cache_directory
 from .base import Result, Verdict, exact_sign, Undecided, falsifies
 from . import procs
 from .procs import Child, become_subreaper, kill_descendants, kill_tree
+from .simplify import REVERSED, Simplifier, simplified_parts, simplify, split, split_pairs  # noqa: F401
 
 __all__ = ["Decider", "CHOICES", "qepcad_suits", "canonical", "split", "simplify",
            "sample_counterexample", "cache_directory"]
@@ -73,80 +74,19 @@ CHOICES = ("auto", "all", "z3", "cvc5", "qepcad")
 GRACE_S = 0.5            # the parent kills a worker at timeout_s + GRACE_S
 HEAD_START_S = 0.2       # auto: z3 runs alone this long before the others join the race
 FORMAT = 1               # cache record format
-MAX_PARTS = 64           # more parts than this: decided whole
 
 _REL = sympy.core.relational.Relational
-
-
-# ---------------------------------------------------------------------------------------
-# simplification and splitting
-# ---------------------------------------------------------------------------------------
-
-def _conjuncts(f) -> list:
-    return list(f.args) if isinstance(f, sympy.And) else [f]
-
-
-def split_pairs(f, hyps: tuple = ()) -> list:
-    """``H -> (B & C)`` -> ``[(H, B), (H, C)]`` (hypotheses as a tuple of conjuncts; nested
-    implications merge theirs)."""
-    if isinstance(f, sympy.And):
-        out = []
-        for a in f.args:
-            out += split_pairs(a, hyps)
-        return out
-    if isinstance(f, sympy.Implies):
-        a, b = f.args
-        return split_pairs(b, hyps + tuple(_conjuncts(a)))
-    return [(hyps, f)]
-
-
-def split(f) -> list:
-    """``H -> (B & C)`` -> ``[H -> B, H -> C]`` (nested implications merge their hypotheses)."""
-    return [sympy.Implies(sympy.And(*h), c) if h else c for h, c in split_pairs(f)]
-
-
-def _simplified_parts(f) -> list:
-    """The parts of ``f``, each simplified."""
-    parts = split(f)
-    if len(parts) > MAX_PARTS:
-        parts = [f]
-    return [simplify(p) for p in parts]
-
-
-def _fold(f):
-    """Decide comparisons between numbers exactly; sympy's constructors fold true/false."""
-    if f is sympy.true or f is sympy.false:
-        return f
-    if isinstance(f, (sympy.And, sympy.Or)):
-        return type(f)(*[_fold(a) for a in f.args])
-    if isinstance(f, _REL) and not f.free_symbols:
-        d = sympy.expand(f.lhs - f.rhs)
-        try:
-            s = exact_sign(d)
-        except Undecided:
-            return f
-        ok = {"==": s == 0, "!=": s != 0, "<": s < 0, "<=": s <= 0, ">": s > 0,
-              ">=": s >= 0}[f.rel_op]
-        return sympy.true if ok else sympy.false
-    return f
-
-
-def simplify(f):
-    """An equivalent formula: NNF, atoms ``p ~ 0`` with p expanded, constant atoms decided.
-    Unchanged when the formula is not built from comparisons and connectives."""
-    from ..maths.lie import atoms_nnf
-    if f.has(sympy.Float):
-        return f                  # floats are not exact numbers: left to the backends (unknown)
-    try:
-        return _fold(atoms_nnf(f))
-    except (ValueError, TypeError, AttributeError):
-        return f
+_SIMPLIFIER = Simplifier()   # one per worker: its atoms are shared by the obligations it decides
+_SIMPLIFIER_MAX = 20000      # memo entries kept at most (then it starts afresh)
 
 
 # ---------------------------------------------------------------------------------------
 # canonical form (cache key)
 # ---------------------------------------------------------------------------------------
 _TOKEN = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
+
+
+_KIND = {"<": "strict", ">": "strict", "<=": "weak", ">=": "weak", "==": "eq", "!=": "ne"}
 
 
 def _signature(sym, atoms) -> tuple:
@@ -158,7 +98,7 @@ def _signature(sym, atoms) -> tuple:
         terms = sympy.Add.make_args(p)
         degs = sorted(t.as_powers_dict().get(sym, 0) for t in terms)
         degs = tuple(int(d) if getattr(d, "is_Integer", False) else -1 for d in degs)
-        out.append((a.rel_op, len(terms), degs))
+        out.append((_KIND[a.rel_op], len(terms), degs))
     return tuple(sorted(out, key=repr))
 
 
@@ -194,8 +134,12 @@ def _ctext(f, index: dict) -> str:
                     e = list(full)
                     for g, k in zip(gens, m):
                         e[index[g]] = k
-                    terms.append((tuple(e), str(c)))
-                return f.rel_op + repr(sorted(terms))
+                    terms.append((tuple(e), c))
+                terms.sort(key=lambda t: t[0])
+                op = f.rel_op
+                if terms and terms[0][1].is_negative:      # p ~ 0 and -p ~' 0: one text
+                    terms, op = [(e, -c) for e, c in terms], REVERSED[op]
+                return op + repr([(e, str(c)) for e, c in terms])
             except sympy.PolynomialError:
                 pass
     names = {s: sympy.Symbol(f"v{i}") for s, i in index.items()}
@@ -423,7 +367,7 @@ def _sampling_tests(f, syms: list, nnf) -> tuple:
         neg = simplify(sympy.Not(f))
         test = _evaluator(neg, syms, None, shared)
         maybe = _evaluator(neg, syms, _NUMERIC, shared)
-        eqs = [a for a in _conjuncts(neg) if isinstance(a, _REL) and a.rel_op == "=="]
+        eqs = [a for a in (neg.args if isinstance(neg, sympy.And) else [neg]) if isinstance(a, _REL) and a.rel_op == "=="]
     else:
         holds = _evaluator(nnf, syms, None, shared)
         robust = _evaluator(nnf, syms, _NUMERIC, shared)
@@ -781,10 +725,12 @@ class _Task:
 def _decide_task(ob: Obligation, cfg: dict) -> tuple:
     """The decision of one obligation (in a worker): (Result, info)."""
     task = _Task(ob, cfg)
+    if len(_SIMPLIFIER.memo) > _SIMPLIFIER_MAX:
+        _SIMPLIFIER.memo.clear()
     answer = _raw_cache_answer(task)
     if answer is not None:
         return answer
-    parts = [p for p in _simplified_parts(ob.closed_formula) if p is not sympy.true]
+    parts = [p for p in simplified_parts(ob.closed_formula, _SIMPLIFIER) if p is not sympy.true]
     task.info["parts"] = len(parts)
     answer = _simplification_answer(task, parts)
     if answer is not None:
