@@ -41,6 +41,10 @@ from typing import Mapping, Sequence
 
 import sympy
 from sympy.logic.boolalg import Boolean
+from sympy.polys.domains import QQ
+from sympy.polys.groebnertools import groebner as _groebner
+from sympy.polys.orderings import grevlex
+from sympy.polys.rings import PolyRing
 
 from .lie import atoms_nnf, lie_derivative
 
@@ -66,7 +70,13 @@ def _rel(op: str, lhs: sympy.Expr) -> Boolean:
 
 class _ChainCore:
     """What a flow and its reverse share: the field as polynomials, the invariant ideal, and
-    the ideal chains (those of -f are those of f with alternating signs)."""
+    the ideal chains (those of -f are those of f with alternating signs).
+
+    When the field, the ideal and p have rational coefficients, a chain is computed in
+    sympy's low-level polynomial ring over QQ, and the Groebner basis of each prefix extends
+    the one before it (the reduced basis of an ideal is unique, so every membership answer,
+    hence every chain, is the one ``sympy.groebner`` gives from the generators); otherwise
+    through ``sympy.groebner`` on the generators."""
 
     def __init__(self, field, gens, ideal, max_order):
         self.gens = tuple(gens)
@@ -76,6 +86,13 @@ class _ChainCore:
         self.max_order = max_order
         self.chains: dict = {}
         self.bases: dict = {}
+        self.signs: dict = {}          # (sign of the flow, kind, p) -> formula (memo)
+        self.ring = None               # the low-level ring QQ[gens], when it applies
+        if self.gens and all(_rational(P) for P in (*self.field.values(), *self.ideal_polys)):
+            self.ring = PolyRing(self.gens, QQ, grevlex)
+            self.ring_field = [(self.ring.gens[self.gens.index(x)], self._element(fx))
+                               for x, fx in self.field.items() if x in self.gens]
+            self.rational_field = len(self.ring_field) == len(self.field)
 
     def lie(self, p: sympy.Poly) -> sympy.Poly:
         out = sympy.Poly(0, *self.gens)
@@ -98,7 +115,11 @@ class _ChainCore:
             return self.chains[p]
         if -p in self.chains:
             return tuple(sympy.expand(-q) for q in self.chains[-p])
-        out = [sympy.Poly(p, *self.gens)]
+        first = sympy.Poly(p, *self.gens)
+        if self.ring is not None and self.rational_field and _rational(first):
+            self.chains[p] = self._ring_chain(first, p)
+            return self.chains[p]
+        out = [first]
         while True:
             basis = self.basis(tuple(self.ideal_polys) + tuple(out))
             if len(basis.exprs) == 1 and basis.exprs[0].is_number:
@@ -107,11 +128,54 @@ class _ChainCore:
             if nxt.is_zero or basis.contains(nxt):
                 break
             out.append(nxt)
-            if len(out) > self.max_order:
-                raise LieChainTooLong(f"the ideal chain of {p} did not stabilise within "
-                                      f"{self.max_order} Lie derivatives")
+            self._check_length(out, p)
         self.chains[p] = tuple(q.as_expr() for q in out)
         return self.chains[p]
+
+    def _check_length(self, out, p):
+        if len(out) > self.max_order:
+            raise LieChainTooLong(f"the ideal chain of {p} did not stabilise within "
+                                  f"{self.max_order} Lie derivatives")
+
+    # -- the same chain in QQ[gens] ----------------------------------------------------------
+    def _element(self, P: sympy.Poly):
+        return self.ring.from_dict(dict(P.rep.to_dict()), P.domain)
+
+    def _ring_lie(self, e):
+        out = self.ring.zero
+        for x, fx in self.ring_field:
+            dex = e.diff(x)
+            if dex:
+                out += dex * fx
+        return out
+
+    def _ring_basis(self, key: tuple):
+        """The reduced Groebner basis of the ideal and ``key[1:]`` (a prefix of a chain, as
+        ring elements), from the basis of key[:-1]."""
+        if key not in self.bases:
+            if len(key) > 1:
+                start = self._ring_basis(key[:-1]) + [key[-1]]
+            else:
+                start = [self._element(P) for P in self.ideal_polys]
+            self.bases[key] = _groebner([e for e in start if e], self.ring)
+        return self.bases[key]
+
+    def _ring_chain(self, first: sympy.Poly, p: sympy.Expr) -> tuple:
+        out = [self._element(first)]
+        while True:
+            basis = self._ring_basis(("ring",) + tuple(out))
+            if len(basis) == 1 and basis[0].is_ground:
+                break                      # no state satisfies them all: nothing more to say
+            nxt = self._ring_lie(out[-1])
+            if not nxt or not nxt.rem(basis):
+                break
+            out.append(nxt)
+            self._check_length(out, p)
+        return tuple(e.as_expr() for e in out)
+
+
+def _rational(P: sympy.Poly) -> bool:
+    return P.domain.is_ZZ or P.domain.is_QQ
 
 
 class Flow:
@@ -145,15 +209,21 @@ class Flow:
     # -- signs near 0+ ---------------------------------------------------------------------
     def positive(self, p: sympy.Expr) -> Boolean:
         """p(x(t)) > 0 for all t in some (0, delta): the first non-zero derivative is > 0."""
-        c = self.chain(p)
-        cases = []
-        for k in range(len(c)):
-            cases.append(sympy.And(*[_rel("==", c[j]) for j in range(k)], _rel(">", c[k])))
-        return sympy.Or(*cases)
+        key = (self._sign, ">", p)
+        if key not in self._core.signs:
+            c = self.chain(p)
+            cases = []
+            for k in range(len(c)):
+                cases.append(sympy.And(*[_rel("==", c[j]) for j in range(k)], _rel(">", c[k])))
+            self._core.signs[key] = sympy.Or(*cases)
+        return self._core.signs[key]
 
     def vanishing(self, p: sympy.Expr) -> Boolean:
         """p(x(t)) = 0 near 0+: every derivative up to the chain bound vanishes."""
-        return sympy.And(*[_rel("==", q) for q in self.chain(p)])
+        key = (self._sign, "==", p)
+        if key not in self._core.signs:
+            self._core.signs[key] = sympy.And(*[_rel("==", q) for q in self.chain(p)])
+        return self._core.signs[key]
 
     def inward(self, formula: Boolean, known=frozenset()) -> Boolean:
         """In_f(formula): the solution satisfies ``formula`` throughout some (0, delta).

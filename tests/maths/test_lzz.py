@@ -148,3 +148,31 @@ def test_exit_entered_catches_an_open_target():
     assert Z3.check(Obligation("e", reached, "", Provenance("t"), "lzz"), 10).verdict is Verdict.PROVED
     r = Z3.check(Obligation("e", entered, "", Provenance("t"), "lzz"), 10)
     assert r.verdict is Verdict.REFUTED and r.counterexample == {"x": 0}
+
+
+CHAIN_CASES = [
+    # (field, gens, ideal, polynomials): rational fields take the low-level ring route
+    ({x: sympy.Integer(1), y: x ** 2}, [x, y], [], [y, x * y - 1, x ** 3 + y]),
+    ({x: -y, y: x}, [x, y], [], [x ** 2 + y ** 2 - 1, x, x * y]),
+    ({x: x * (1 - y), y: y * (x - 1)}, [x, y], [], [x, y, x + y - 2, x * y - 1]),
+    ({x: -y, y: x, z: sympy.Integer(0)}, [x, y, z], [x ** 2 + y ** 2 - 1],
+     [x, y - sympy.Rational(1, 2), x * z]),
+    ({x: -z * y, y: z * x, z: sympy.Integer(0)}, [x, y, z], [z ** 2 - 2], [x - z, y ** 2 - 1]),
+    # irrational coefficients in p: the route through sympy.groebner
+    ({x: -y, y: x}, [x, y], [], [x - sympy.sqrt(2) * y, x ** 2 - sympy.sqrt(2)]),
+]
+
+
+@pytest.mark.parametrize("field, gens, ideal, polys", CHAIN_CASES)
+def test_ideal_chains_are_the_same_on_both_routes(field, gens, ideal, polys):
+    """The chains computed in QQ[gens] with bases extended prefix by prefix are those of
+    sympy.groebner on each prefix's generators (and a zero-dimensional or empty prefix ends
+    the chain on both)."""
+    fast = Flow(field, gens, ideal)
+    slow = Flow(field, gens, ideal)
+    slow._core.ring = None                       # force the sympy.groebner route
+    for p in polys + [-q for q in polys] + [sympy.Integer(0), sympy.Integer(3)]:
+        assert fast.chain(p) == slow.chain(p), p
+        assert fast.reversed().chain(p) == slow.reversed().chain(p), p
+        assert fast.positive(p) == slow.positive(p) and fast.vanishing(p) == slow.vanishing(p)
+    assert fast._core.ring is not None
