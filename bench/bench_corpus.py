@@ -17,6 +17,13 @@ is the CPU time of parsing the archive alone (it used to be asserted in test_kyx
 all archives, racing the backends with ``--backend auto``, the result cache in ``--cache-dir``;
 ``cache`` counts its hits) instead of ``tasks.check`` in the runner's workers.
 
+The verdicts of entries are kept between runs (``check-kyx``'s entry cache,
+kyximport/entry_cache.py, in ``--cache-dir`` or the user cache directory; keyed by the entry,
+skverify's code and the options): a rerun of an unchanged corpus decides nothing, and an entry
+whose problem was already decided (in an earlier archive of the same run) is not decided again.
+``cache`` counts those entries (plus the decider's hits with ``--decider``); ``--no-cache``
+decides everything (and the decider caches nothing).
+
 ``--baseline OLD.json`` (a --json output of an earlier run) lists the entries proved there and
 not here, and the entries that changed between proved and false (either way: one of the two
 runs would be unsound).
@@ -106,6 +113,13 @@ def main(argv=None) -> int:
     unknown_cpu = 0.0
     rows = []
     decider = None
+    entries = None
+    if not args.no_cache:
+        from stationkeep_cli.commands.kyx import entry_cache
+        entries = entry_cache("z3" if args.backend == "auto" else args.backend, args.timeout,
+                              cache_dir=args.cache_dir)
+        if entries is not None and args.decider:
+            entries.salt += ":decider"
     if args.decider:
         from stationkeep_cli.backends import Decider
         decider = Decider(args.backend, timeout_s=args.timeout, jobs=args.jobs,
@@ -116,10 +130,12 @@ def main(argv=None) -> int:
         parse_archive_entries(f.read_text(encoding="utf-8"), file=f.name)
         parse_s = time.process_time() - t0
         hits = decider.stats["cache_hits"] if decider else 0
+        kept = entries.hits if entries is not None else 0
         rep = check_archive(f, jobs=args.jobs, timeout=args.timeout,
                             backend="z3" if args.backend == "auto" else args.backend,
-                            decider=decider)
+                            decider=decider, cache=entries)
         hits = (decider.stats["cache_hits"] - hits) if decider else 0
+        hits += (entries.hits - kept) if entries is not None else 0
         c = rep.counts()
         unk = sum(o.unknown_cpu_seconds for o in rep.outcomes)
         unknown_cpu += unk

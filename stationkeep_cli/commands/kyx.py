@@ -11,7 +11,7 @@ from ..report import plural
 from .support import handle_errors, save_run, write_atomic
 from ..kyximport.runner import cpu_count
 
-__all__ = ["import_command", "check_kyx_command", "render_table"]
+__all__ = ["import_command", "check_kyx_command", "render_table", "entry_cache"]
 
 KYX_EXIT = """Exit status (check-kyx): 0 iff every checked entry is proved and at least one was
 checked (entries outside the supported shape are listed as unsupported and not checked; with
@@ -53,10 +53,27 @@ _backend_option = click.option("--backend", default="z3", show_default=True,
                                     "$SKVERIFY_NO_CACHE=1 bypasses the cache).")
 
 
-def _load(archive: Path):
+def entry_cache(backend: str, timeout: float, hints: bool = True, generate: bool = True,
+                cache_dir: Path | None = None):
+    """The kept verdicts of check-kyx for these options (kyximport/entry_cache.py), salted by
+    skverify's code and the deciders' versions (memo.report_key); None with
+    ``$SKVERIFY_NO_CACHE``."""
+    import os
+
+    from ..kyximport.entry_cache import EntryCache
+    from ..resources import cache_directory
+    from .memo import report_key
+    if os.environ.get("SKVERIFY_NO_CACHE"):
+        return None
+    salt = report_key(b"check-kyx entry", dict(backend=backend, timeout=timeout, hints=hints,
+                                                generate=generate))
+    return EntryCache(cache_directory(cache_dir) / "kyx-entries", salt)
+
+
+def _load(archive: Path, text: str | None = None):
     from ..kyximport.check import ArchiveError, read_archive
     from ..kyximport.convert import Skipped, convert_archive
-    text = read_archive(archive)
+    text = read_archive(archive) if text is None else text
     items = convert_archive(text, str(archive))
     if not items:
         raise ArchiveError(f"{archive}: error: no archive entry in the file")
@@ -237,6 +254,9 @@ def render_table(report, *, verbose: bool = False, jobs: int | None = None) -> s
     if c["error"]:
         summary += f", {c['error']} error"
     tail = f" ({plural(len(report.outcomes), 'entry', 'entries')}, {report.wall_seconds:.1f} s wall"
+    kept = sum(o.cached for o in report.outcomes)
+    if kept:
+        tail += f", {kept} kept from an earlier run"
     tail += f", -j {jobs})" if jobs else ")"
     lines.append(f"{report.file}: {summary}{tail}")
     if report.interrupted:
@@ -247,6 +267,7 @@ def render_table(report, *, verbose: bool = False, jobs: int | None = None) -> s
 def render_json(report, jobs: int | None = None) -> str:
     return json.dumps({"file": report.file, "entries": [o.as_json() for o in report.outcomes],
                        "summary": report.counts(), "wall_seconds": round(report.wall_seconds, 3),
+                       "cached": sum(o.cached for o in report.outcomes),
                        "jobs": jobs, "interrupted": report.interrupted}, indent=2)
 
 
@@ -268,9 +289,12 @@ def render_json(report, jobs: int | None = None) -> str:
 @click.option("--no-hints", "no_hints", is_flag=True,
               help="Ignore every @invariant and tactic invariant of the archive: only the "
                    "guesses and the invariant generator (to measure the generator alone).")
+@click.option("--no-cache", "no_cache", is_flag=True,
+              help="Decide every entry again (the verdicts of an unchanged entry, skverify and "
+                   "options are otherwise kept from the last run; $SKVERIFY_NO_CACHE=1 too).")
 @handle_errors
 def check_kyx_command(archive, as_json, jobs, timeout, backend, strict, verbose, runs_dir,
-                      no_hints):
+                      no_hints, no_cache):
     """Import every entry of a KeYmaera X archive and check it locally.
 
     Prints one line per entry -- verdict, seconds (the summed time of its tasks), backend, name --
@@ -298,21 +322,28 @@ def check_kyx_command(archive, as_json, jobs, timeout, backend, strict, verbose,
     """
     import time
 
-    from ..kyximport.check import ArchiveReport, check_imported
+    from ..kyximport.check import ArchiveReport, check_imported, kept_outcomes, read_archive
     _check_backend(backend)
     jobs = jobs or cpu_count()
     start = time.perf_counter()
-    items = _load(archive)
+    text = read_archive(archive)
+    cache = None if no_cache else entry_cache(backend, timeout, hints=not no_hints)
+    outcomes, keys = kept_outcomes(text, cache) if cache is not None else (None, None)
+    interrupted = False
     progress = None
-    if not as_json and sys.stderr.isatty():
-        total = len(items)
-        count = [0]
+    if outcomes is None:
+        items = _load(archive, text)
+        if not as_json and sys.stderr.isatty():
+            total = len(items)
+            count = [0]
 
-        def progress(o):
-            count[0] += 1
-            click.echo(f"\r[{count[0]}/{total}] {(o.entry or '')[:60]:<60}", err=True, nl=False)
-    outcomes, interrupted = check_imported(items, jobs=jobs, timeout=timeout, backend=backend,
-                                           on_done=progress, hints=not no_hints)
+            def progress(o):
+                count[0] += 1
+                click.echo(f"\r[{count[0]}/{total}] {(o.entry or '')[:60]:<60}", err=True,
+                           nl=False)
+        outcomes, interrupted = check_imported(items, jobs=jobs, timeout=timeout,
+                                               backend=backend, on_done=progress,
+                                               hints=not no_hints, cache=cache, text_keys=keys)
     if progress is not None:
         click.echo("\r" + " " * 72 + "\r", err=True, nl=False)
     report = ArchiveReport(str(archive), outcomes, time.perf_counter() - start, interrupted)

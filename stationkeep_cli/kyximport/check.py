@@ -43,6 +43,7 @@ One piece (about 690 lines): the planner of one entry and the archive driver sha
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -60,6 +61,7 @@ from .convert import BoxProblem, Candidate, Imported, Skipped, convert_archive
 from .runner import Interrupted, Task, TaskFailed, parallel, run_plans
 
 __all__ = ["Outcome", "ArchiveReport", "plan_entry", "check_archive", "check_imported",
+           "kept_outcomes",
            "roundtrip_problems", "VERDICTS"]
 
 VERDICTS = ("proved", "false", "not_proved", "unknown", "unsupported", "error")
@@ -94,6 +96,7 @@ class Outcome:
     time: str | None = None             # false by a certified run: its duration (exact)
     trajectory: list | None = None      # violated in simulation: [(t, {name: float})]
     unknown_cpu_seconds: float = 0.0    # CPU of its tasks that ended unknown (time limits)
+    cached: bool = False                # kept from an earlier run (entry_cache.py)
 
     def as_json(self) -> dict:
         return {"entry": self.entry, "index": self.index, "verdict": self.verdict,
@@ -103,7 +106,10 @@ class Outcome:
                 "invariant_source": self.invariant_source, "premise": self.premise,
                 "counterexample": self.counterexample, "time": self.time,
                 "methods": self.methods, "unknown_cpu_seconds": round(self.unknown_cpu_seconds, 3),
-                "trajectory": self.trajectory}
+                "trajectory": self.trajectory, "cached": self.cached}
+
+
+_OUTCOME_FIELDS = {f.name for f in dataclasses.fields(Outcome)}
 
 
 @dataclass
@@ -645,21 +651,75 @@ def _skipped_outcome(s: Skipped) -> Outcome:
     return Outcome(entry=s.entry, index=s.index, verdict=s.verdict, reason=s.reason, kind=s.kind)
 
 
-def check_imported(items: list, *, jobs: int = 1, timeout: float = 10.0, backend: str = "z3",
-                   on_done: Callable[[Outcome], None] | None = None,
-                   use_lzz: bool | None = None, inline: bool = False,
-                   decider=None, hints: bool = True,
-                   generate: bool = True) -> tuple[list, bool]:
-    """Imported/Skipped items -> ([Outcome] in archive order, interrupted?).  ``decider``: a
-    ``backends.Decider`` that decides the single obligations (runner.run_plans).  ``hints``
-    False: every @invariant and tactic invariant is ignored (generated.without_hints);
-    ``generate``: the invariant generator runs for entries with no candidate proved."""
+def _restored(fields: dict, it) -> Outcome:
+    """A kept outcome (entry_cache.py) as the outcome of item ``it`` (its name and position)."""
+    out = Outcome(**{k: v for k, v in fields.items() if k in _OUTCOME_FIELDS})
+    old = out.spec_name
+    out.entry, out.index, out.kind = it.entry, it.index, it.kind
+    out.spec_name = getattr(it, "spec_name", None)
+    if old and out.spec_name and old != out.spec_name:
+        out.reason = out.reason.replace(f"{old}/", f"{out.spec_name}/")
+    out.seconds = out.cpu_seconds = out.unknown_cpu_seconds = 0.0
+    out.cached = True
+    return out
+
+
+def _kept(outcome: Outcome) -> dict:
+    """The fields of an outcome worth keeping (entry_cache.py)."""
+    fields = dataclasses.asdict(outcome)
+    for k in ("seconds", "cpu_seconds", "unknown_cpu_seconds", "cached"):
+        fields.pop(k, None)
+    return fields
+
+
+class _Kept:
+    """The entry cache as check_imported uses it: the two keys of every item, hits, stores."""
+
+    def __init__(self, cache, items: list, text_keys: list | None):
+        from .entry_cache import problem_key
+        self.cache = cache
+        n = len(items)
+        tkeys = text_keys if cache is not None and text_keys and len(text_keys) == n else None
+        self.keys = {}
+        for i, it in enumerate(items):
+            pkey = (problem_key(it, cache.salt) if cache is not None and
+                    isinstance(it, (Imported, BoxProblem)) else None)
+            self.keys[it.index] = (tkeys[i] if tkeys else None, pkey)
+
+    def look_up(self, it) -> Outcome | None:
+        if self.cache is None:
+            return None
+        tkey, pkey = self.keys[it.index]
+        fields = self.cache.get(tkey)
+        if fields is None:
+            fields = self.cache.get(pkey)
+            if fields is not None:
+                self.cache.put([tkey], fields)
+        if fields is None:
+            return None
+        self.cache.hits += 1
+        return _restored(fields, it)
+
+    def keep(self, key, outcome: Outcome, skipped: bool = False) -> None:
+        from .entry_cache import KEPT
+        if self.cache is None or not (outcome.verdict in KEPT or skipped):
+            return
+        self.cache.put(self.keys.get(key, (None, None)), _kept(outcome))
+
+
+def _plans_of(items: list, kept: _Kept, outcomes: dict, backend: str, timeout: float,
+              hints: bool, use_lzz, generate: bool) -> dict:
+    """The plan of every item not skipped and not kept from an earlier run."""
     from .generated import without_hints
-    outcomes: dict = {}
     plans = {}
     for it in items:
         if isinstance(it, Skipped):
             outcomes[it.index] = _skipped_outcome(it)
+            kept.keep(it.index, outcomes[it.index], skipped=True)
+            continue
+        hit = kept.look_up(it)
+        if hit is not None:
+            outcomes[it.index] = hit
             continue
         if isinstance(it, BoxProblem):
             plans[it.index] = _box_plan(it, backend, timeout, hints)
@@ -668,6 +728,25 @@ def check_imported(items: list, *, jobs: int = 1, timeout: float = 10.0, backend
             it = without_hints(it)
         plans[it.index] = plan_entry(it, backend=backend, timeout=timeout, use_lzz=use_lzz,
                                      generate=generate)
+    return plans
+
+
+def check_imported(items: list, *, jobs: int = 1, timeout: float = 10.0, backend: str = "z3",
+                   on_done: Callable[[Outcome], None] | None = None,
+                   use_lzz: bool | None = None, inline: bool = False,
+                   decider=None, hints: bool = True,
+                   generate: bool = True, cache=None,
+                   text_keys: list | None = None) -> tuple[list, bool]:
+    """Imported/Skipped items -> ([Outcome] in archive order, interrupted?).  ``decider``: a
+    ``backends.Decider`` that decides the single obligations (runner.run_plans).  ``hints``
+    False: every @invariant and tactic invariant is ignored (generated.without_hints);
+    ``generate``: the invariant generator runs for entries with no candidate proved.
+    ``cache``: an ``entry_cache.EntryCache`` whose salt names these options (``text_keys``:
+    the items' text keys, ``entry_cache.text_keys``): kept outcomes are not decided again,
+    new ones are kept."""
+    outcomes: dict = {}
+    kept = _Kept(cache, items, text_keys)
+    plans = _plans_of(items, kept, outcomes, backend, timeout, hints, use_lzz, generate)
     by_index = {it.index: it for it in items}
     if on_done is not None:
         for o in sorted(outcomes.values(), key=lambda o: o.index):
@@ -686,6 +765,7 @@ def check_imported(items: list, *, jobs: int = 1, timeout: float = 10.0, backend
         outcome.cpu_seconds = cpu
         outcome.unknown_cpu_seconds = unknown_cpu.get(key, 0.0)
         outcomes[key] = outcome
+        kept.keep(key, outcome)
         if on_done is not None:
             on_done(outcome)
 
@@ -694,6 +774,8 @@ def check_imported(items: list, *, jobs: int = 1, timeout: float = 10.0, backend
         return Outcome(entry=it.entry, index=key, verdict="error", spec_name=it.spec_name,
                        reason=f"internal error: {tb.strip().splitlines()[-1]}", kind=it.kind)
 
+    if not plans:
+        return [outcomes[k] for k in sorted(outcomes)], False
     # imported before the workers fork, so that no worker pays for it
     from ..backends import discharge  # noqa: F401
     from ..backends import z3backend  # noqa: F401
@@ -714,19 +796,48 @@ def check_imported(items: list, *, jobs: int = 1, timeout: float = 10.0, backend
     return [outcomes[k] for k in sorted(outcomes)], interrupted
 
 
+def kept_outcomes(text: str, cache) -> tuple[list | None, list]:
+    """(every entry's kept outcome when all of them are kept, else None; the text keys) -- a
+    rerun of an unchanged archive without parsing it."""
+    from .entry_cache import text_keys
+    keys = text_keys(text, cache.salt)
+    out = []
+    for i, key in enumerate(keys):
+        fields = cache.get(key)
+        if fields is None:
+            return None, keys
+        o = Outcome(**{k: v for k, v in fields.items() if k in _OUTCOME_FIELDS})
+        o.index, o.cached = i, True
+        out.append(o)
+    cache.hits += len(out)
+    return (out or None), keys
+
+
 def check_archive(path, *, jobs: int = 1, timeout: float = 10.0, backend: str = "z3",
                   on_done: Callable[[Outcome], None] | None = None,
                   use_lzz: bool | None = None, text: str | None = None,
-                  decider=None, hints: bool = True, generate: bool = True) -> ArchiveReport:
-    """Import every entry of an archive and decide it (see the module docstring)."""
+                  decider=None, hints: bool = True, generate: bool = True,
+                  cache=None) -> ArchiveReport:
+    """Import every entry of an archive and decide it (see the module docstring); ``cache``:
+    an ``entry_cache.EntryCache`` (see check_imported)."""
     start, cpu = time.perf_counter(), time.process_time()
     file = str(path)
     if text is None:
         text = read_archive(path)
+    keys = None
+    if cache is not None:
+        outcomes, keys = kept_outcomes(text, cache)
+        if outcomes is not None:
+            for o in outcomes:
+                if on_done is not None:
+                    on_done(o)
+            return ArchiveReport(file, outcomes, time.perf_counter() - start, False,
+                                 time.process_time() - cpu)
     items = convert_archive(text, file)
     outcomes, interrupted = check_imported(items, jobs=jobs, timeout=timeout, backend=backend,
                                            on_done=on_done, use_lzz=use_lzz, decider=decider,
-                                           hints=hints, generate=generate)
+                                           hints=hints, generate=generate, cache=cache,
+                                           text_keys=keys)
     used = time.process_time() - cpu + sum(o.cpu_seconds for o in outcomes)
     return ArchiveReport(file, outcomes, time.perf_counter() - start, interrupted, used)
 

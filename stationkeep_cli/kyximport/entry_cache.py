@@ -1,0 +1,126 @@
+"""Verdicts of archive entries kept for a rerun (``check-kyx``, bench/bench_corpus.py).
+
+An entry's verdict is a function of what it says, of skverify's code and of the options
+(backend, time limit, hints, generation): the same three give the same verdict, so a rerun need
+not parse, convert or decide anything.  Two keys per entry, both salted by the caller with the
+code and the options (``commands.memo.report_key`` hashes every source file of the package and
+the deciders' versions, so any change to skverify is a new key):
+
+* the **text key**: the archive's header (shared definitions), the entry's own text and the
+  names of the entries before it (the spec name depends on them).  A rerun of an unchanged
+  archive finds every entry by this key alone, from ``legacy.split_entries`` -- no parse.
+* the **problem key**: the converted problem (``Imported`` / ``BoxProblem``: precondition,
+  modes, postcondition, candidates, names; ``srepr`` of every sympy object) without the entry's
+  name and position.  The same problem written twice (as in ``benchmarks-basic.kyx`` and
+  ``benchmarks-essential.kyx``, whose tactics differ) is decided once.
+
+Kept: every verdict except ``unknown`` (a time limit a quieter machine may not hit) and a
+planned entry's ``error`` (an internal failure, a worker that died).  A record carries its key;
+a damaged or foreign file is a miss.  Nothing here imports sympy's heavy parts or a solver: a
+hit costs a hash and a file read.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+from pathlib import Path
+
+__all__ = ["EntryCache", "text_keys", "problem_key", "KEPT"]
+
+FORMAT = 1
+KEPT = ("proved", "false", "not_proved", "unsupported")
+_NOT_PROBLEM = {"entry", "index", "file", "spec_name", "kind"}
+
+
+def _digest(*parts: str) -> str:
+    h = hashlib.sha256()
+    for p in parts:
+        h.update(p.encode("utf-8", "surrogatepass"))
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def text_keys(text: str, salt: str) -> list[str]:
+    """The text key of every entry chunk of an archive, in file order (empty without entries)."""
+    from ..kyx.legacy import split_entries
+    from ..kyx.lexical import strip_bom
+    text = strip_bom(text)
+    chunks = split_entries(text)
+    if not chunks:
+        return []
+    header = text[:chunks[0].start]
+    names: list = []
+    keys = []
+    for ch in chunks:
+        keys.append(_digest("text", salt, header, "\x1f".join(names), text[ch.start:ch.end]))
+        names.append(ch.name or "")
+    return keys
+
+
+def _canonical(x) -> str:
+    """A text that determines ``x``: sympy objects by ``srepr``, dataclasses by their fields."""
+    import sympy
+    if isinstance(x, sympy.Basic):
+        return sympy.srepr(x)
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        inner = ",".join(f"{f.name}={_canonical(getattr(x, f.name))}"
+                         for f in dataclasses.fields(x))
+        return f"{type(x).__name__}({inner})"
+    if isinstance(x, dict):
+        return "{" + ",".join(f"{_canonical(k)}:{_canonical(v)}" for k, v in x.items()) + "}"
+    if isinstance(x, (list, tuple)):
+        return "[" + ",".join(_canonical(v) for v in x) + "]"
+    if isinstance(x, (set, frozenset)):
+        return "{" + ",".join(sorted(_canonical(v) for v in x)) + "}"
+    return f"{type(x).__name__}:{x!r}"
+
+
+def problem_key(item, salt: str) -> str:
+    """The key of an ``Imported``/``BoxProblem`` by its content, not its name or position."""
+    fields = [f"{f.name}={_canonical(getattr(item, f.name))}" for f in dataclasses.fields(item)
+              if f.name not in _NOT_PROBLEM]
+    return _digest("problem", salt, type(item).__name__, *fields)
+
+
+class EntryCache:
+    """Kept outcomes (``check.Outcome`` as a dict of its fields) under ``directory``."""
+
+    def __init__(self, directory: Path, salt: str):
+        self.directory = Path(directory)
+        self.salt = salt
+        self.hits = 0
+
+    def _path(self, key: str) -> Path:
+        return self.directory / key[:2] / f"{key}.json"
+
+    def get(self, key: str | None) -> dict | None:
+        """The outcome's fields kept under ``key``, or None (a miss: absent, damaged, foreign)."""
+        if key is None:
+            return None
+        try:
+            data = json.loads(self._path(key).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return None
+        if not isinstance(data, dict) or data.get("format") != FORMAT or \
+                data.get("key") != key or not isinstance(data.get("outcome"), dict) or \
+                data["outcome"].get("verdict") not in KEPT + ("error",):
+            return None
+        return data["outcome"]
+
+    def put(self, keys, fields: dict) -> None:
+        """Keep an outcome under each key (never fails the run: an unwritable cache is
+        skipped)."""
+        for key in keys:
+            if key is None:
+                continue
+            path = self._path(key)
+            try:
+                blob = json.dumps({"format": FORMAT, "key": key, "outcome": fields})
+                path.parent.mkdir(parents=True, exist_ok=True)
+                tmp = path.with_suffix(f".{os.getpid()}.tmp")
+                tmp.write_text(blob, encoding="utf-8")
+                os.replace(tmp, path)
+            except (OSError, TypeError, ValueError):
+                return

@@ -1,0 +1,93 @@
+"""check-kyx's kept verdicts (kyximport/entry_cache.py): a rerun decides nothing, a changed
+entry is decided again, a damaged record is a miss, the same problem under another name is
+decided once -- and a false entry stays false, a forged record is never trusted."""
+from __future__ import annotations
+
+import json
+
+from stationkeep_cli.kyximport.check import check_archive
+from stationkeep_cli.kyximport.entry_cache import EntryCache, problem_key, text_keys
+from stationkeep_cli.kyximport.convert import convert_archive
+
+ARCHIVE = r"""
+ArchiveEntry "Rotation keeps the circle"
+ProgramVariables Real x, y; End.
+Problem x^2 + y^2 = 1 -> [{x' = -y, y' = x}@invariant(x^2 + y^2 = 1)] x^2 + y^2 = 1 End.
+End.
+
+ArchiveEntry "False at the start"
+ProgramVariables Real x; End.
+Problem x = 2 -> [{x' = 1}] x <= 1 End.
+End.
+
+ArchiveEntry "False by a run"
+ProgramVariables Real x; End.
+Problem x = 0 -> [{x' = 1}] x <= 1 End.
+End.
+"""
+
+
+def _run(tmp_path, text, cache):
+    path = tmp_path / "a.kyx"
+    path.write_text(text)
+    rep = check_archive(path, jobs=1, timeout=5.0, cache=cache)
+    return {o.entry: o for o in rep.outcomes}
+
+
+def test_a_rerun_keeps_every_verdict_and_decides_nothing(tmp_path):
+    cache = EntryCache(tmp_path / "c", "salt")
+    first = _run(tmp_path, ARCHIVE, cache)
+    verdicts = {k: o.verdict for k, o in first.items()}
+    assert verdicts["Rotation keeps the circle"] == "proved"
+    assert verdicts["False at the start"] == "false"
+    assert verdicts["False by a run"] == "false"
+    assert not any(o.cached for o in first.values())
+    again = _run(tmp_path, ARCHIVE, cache)
+    assert {k: o.verdict for k, o in again.items()} == verdicts
+    assert all(o.cached and o.cpu_seconds == 0 for o in again.values())
+    assert again["False at the start"].counterexample == first["False at the start"].counterexample
+    assert [o.index for o in again.values()] == [0, 1, 2]
+
+
+def test_another_salt_or_a_changed_entry_is_decided_again(tmp_path):
+    cache = EntryCache(tmp_path / "c", "salt")
+    _run(tmp_path, ARCHIVE, cache)
+    other = _run(tmp_path, ARCHIVE, EntryCache(tmp_path / "c", "other options"))
+    assert not any(o.cached for o in other.values())
+    # the circle of radius 1 becomes a false claim: the kept "proved" must not be used
+    changed = ARCHIVE.replace("x^2 + y^2 = 1 -> [", "x^2 + y^2 = 4 -> [", 1)
+    out = _run(tmp_path, changed, cache)
+    rot = out["Rotation keeps the circle"]
+    assert not rot.cached and rot.verdict == "false"
+    assert out["False at the start"].cached
+
+
+def test_the_same_problem_under_another_name_is_decided_once(tmp_path):
+    cache = EntryCache(tmp_path / "c", "salt")
+    _run(tmp_path, ARCHIVE, cache)
+    renamed = ARCHIVE.replace("Rotation keeps the circle", "Benchmarks/Rotation")
+    out = _run(tmp_path, renamed, cache)
+    rot = out["Benchmarks/Rotation"]
+    assert rot.cached and rot.verdict == "proved" and rot.entry == "Benchmarks/Rotation"
+    a = [it for it in convert_archive(ARCHIVE) if it.index == 0][0]
+    b = [it for it in convert_archive(renamed) if it.index == 0][0]
+    assert problem_key(a, "s") == problem_key(b, "s")
+    assert text_keys(ARCHIVE, "s")[0] != text_keys(renamed, "s")[0]
+    # the names before an entry are part of its text key (its spec name depends on them)
+    assert text_keys(ARCHIVE, "s")[1] != text_keys(renamed, "s")[1]
+
+
+def test_a_damaged_record_is_a_miss(tmp_path):
+    cache = EntryCache(tmp_path / "c", "salt")
+    _run(tmp_path, ARCHIVE, cache)
+    for p in (tmp_path / "c").rglob("*.json"):
+        rec = json.loads(p.read_text())
+        if rec["outcome"]["verdict"] == "false":
+            rec["outcome"]["verdict"] = "proved"
+            rec["key"] = "forged"
+            p.write_text(json.dumps(rec))
+        else:
+            p.write_text("{not json")
+    out = _run(tmp_path, ARCHIVE, cache)
+    assert not any(o.cached for o in out.values())
+    assert out["False at the start"].verdict == "false"
