@@ -148,9 +148,10 @@ class Simplifier:
                 if b in out:
                     continue
                 if isinstance(b, _REL):
-                    if (b.lhs, _NEGATED[b.rel_op]) in seen:
+                    # (the right-hand side too: ``x < 1 | x >= 2`` is no tautology)
+                    if (b.lhs, b.rhs, _NEGATED[b.rel_op]) in seen:
                         return zero
-                    seen.add((b.lhs, b.rel_op))
+                    seen.add((b.lhs, b.rhs, b.rel_op))
                 out[b] = None
         if not out:
             return unit

@@ -77,3 +77,18 @@ def test_floats_and_foreign_constructs_are_left_alone():
 def test_the_normal_form_is_the_same_in_every_order_of_construction():
     f = sympy.Implies(sympy.And(x > 0, y > 0), x + y > 0)
     assert Simplifier().parts(f) == Simplifier().parts(f)
+
+
+def test_complementary_atoms_fold_only_on_the_same_right_hand_side():
+    """``x < 1 | x >= 2`` is no tautology (x = 3/2), ``x < 1 & x >= 2`` stays for the
+    backends; only ``p ~ 0`` beside its negation on the same p folds."""
+    import sympy
+
+    from stationkeep_cli.backends.simplify import Simplifier
+    x = sympy.Symbol("x")
+    lt1, ge2 = sympy.Lt(x, 1, evaluate=False), sympy.Ge(x, 2, evaluate=False)
+    assert Simplifier.join(False, [lt1, ge2]) not in (sympy.true, sympy.false)
+    assert Simplifier.join(True, [lt1, ge2]) not in (sympy.true, sympy.false)
+    lt0, ge0 = sympy.Lt(x, 0, evaluate=False), sympy.Ge(x, 0, evaluate=False)
+    assert Simplifier.join(False, [lt0, ge0]) is sympy.true
+    assert Simplifier.join(True, [lt0, ge0]) is sympy.false
