@@ -97,6 +97,7 @@ def test_regions_panel_runs_the_trajectory_to_the_goal(tmp_path):
     data, r = _plot(tmp_path, "--what", "regions,attractor,trajectories", "--until", "12")
     assert "note" not in r.stdout
     assert _png_size(data)[1] > 900                          # two rows
+    _odd_last_panel_is_centred(data)                         # three panels: the third centred
 
 
 def test_areas_bracket_their_values():
@@ -281,8 +282,9 @@ def test_panels_with_nothing_to_draw_are_left_out(tmp_path):
                         f"reachability.regions, simulation.sets or cartesian block)\n")
 
 
-def test_an_odd_last_panel_is_centred(tmp_path):
-    data, r = _plot(tmp_path, "--what", "invariants,regions,attractor", "--until", "5")
+def _odd_last_panel_is_centred(data):
+    """An odd last panel is centred in its row (asserted on the three panels of
+    test_regions_panel_runs_the_trajectory_to_the_goal: one plot run for both)."""
     img = _pixels(data)
     h, w = img.shape[:2]
     bottom = img[int(0.62 * h):, :, :3]
