@@ -57,8 +57,13 @@ from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
 
 import sympy
+from sympy.polys.domains import QQ
+from sympy.polys.orderings import lex
+from sympy.polys.polyerrors import CoercionFailed
+from sympy.polys.rings import PolyRing
 
 from ..maths.lie import lie_derivative
+from ..maths.normal_form import NormalForms
 from ..spec.formula import to_infix
 
 __all__ = ["Premise", "Bound", "ExistenceProof", "find_existence_proof"]
@@ -144,11 +149,15 @@ class _Search:
         self.base: list = []
         self._nf_key = None
         self._base_nf: list = []
+        self._base_polys = None
+        self._cofactors: dict = {}
         self._integrals_key = None
         self._integrals: list = []
         self._polys: dict = {}
         self.sign_checks = 0
         self._gb: dict = {}
+        self._nf: dict = {}               # (variable order, expression) -> normal form
+        self._consts = self.consts()
 
     # -- exact helpers -----------------------------------------------------------------------
     def value(self, c):
@@ -171,17 +180,16 @@ class _Search:
     def nf(self, expr, first=()):
         """The normal form of expr modulo the equations of S, lex with the variables not yet
         bounded first (``first`` before them): a representative free of them if one exists."""
-        expr = sympy.expand(expr)
         if not self.ideal:
-            return expr
+            return sympy.expand(expr)
         U = [x for x in first] + [x for x in self.unbounded() if x not in first]
-        order = tuple(U + [x for x in self.state if x not in U] + self.consts())
-        if order not in self._gb:
-            self._gb[order] = sympy.groebner(self.ideal, *order, order="lex")
-        G = self._gb[order]
-        if G.exprs == [1]:        # S has no state: nothing to bound
-            return sympy.Integer(0)
-        return sympy.expand(G.reduce(expr)[1])
+        order = tuple(U + [x for x in self.state if x not in U] + self._consts)
+        key = (order, expr)
+        if key not in self._nf:
+            if order not in self._gb:
+                self._gb[order] = NormalForms(self.ideal, order, "lex")
+            self._nf[key] = self._gb[order].normal_form(expr)
+        return self._nf[key]
 
     def in_bounded(self, expr) -> bool:
         return not (sympy.sympify(expr, strict=True).free_symbols & set(self.unbounded()))
@@ -245,15 +253,16 @@ class _Search:
     def by_equation(self, x) -> bool:
         """q = 0 an equation of S, q <= 0 (or q < 0) an atom of S, or q a first integral."""
         state = set(self.state)
-        sources = [(q, None, (q, -q), f"the equation {to_infix(q)} = 0 of S") for q in self.eqs]
+        # the text of a source is written when it is used (to_infix is not cheap)
+        sources = [(q, None, (q, -q), ("the equation {} = 0 of S", q)) for q in self.eqs]
         for a in self.conj:
             op = getattr(a, "rel_op", None)
             if op in ("<", "<=", ">", ">=") and a.lhs.free_symbols & state:
                 sources.append((a.lhs, None, (a.lhs if op in ("<", "<=") else -a.lhs,),
-                                f"the atom {to_infix(a.lhs)} {op} 0 of S"))
+                                (f"the atom {{}} {op} 0 of S", a.lhs)))
         for cand in self.integrals():
             sources.append((cand.q, cand, (cand.q, -cand.q), None))
-        for q, cand, signs, what in sources:
+        for q, cand, signs, text in sources:
             for qq in signs:
                 got = self.split(qq, x)
                 if got is None:
@@ -268,6 +277,8 @@ class _Search:
                     K = _rational_above(v)
                 if cand is not None:
                     what = f"the first integral {to_infix(cand.q)} ({self.emit(cand)})"
+                else:
+                    what = text[0].format(to_infix(text[1]))
                 if K is not None:
                     claim = sympy.Le(x ** 2, K, evaluate=False)
                 else:
@@ -392,18 +403,51 @@ class _Search:
             cand.q = sympy.expand(sympy.Mul(*[self.base[i][0] for i in cand.combo]))
         return cand.q
 
-    def cofactor_nf(self, cand) -> sympy.Expr:
-        """The cofactor's normal form (linear: the sum of the factors' normal forms)."""
+    def _base_normal_forms(self):
+        """The factors' cofactors in normal form for the variables now unbounded (as
+        expressions, and as polynomials with rational coefficients when they are)."""
         key = tuple(self.unbounded())
         if self._nf_key != key:
             self._nf_key = key
             self._base_nf = [self.nf(c) for _q, c, _s in self.base]
-        return sympy.expand(sum((self._base_nf[i] for i in cand.combo), sympy.Integer(0)))
+            self._cofactors = {}
+            gens = sorted(set().union(*[c.free_symbols for c in self._base_nf]),
+                          key=sympy.default_sort_key)
+            self._base_polys = None
+            if gens:
+                ring = PolyRing(gens, QQ, lex)
+                try:
+                    self._base_polys = (gens, [ring.from_expr(c) for c in self._base_nf])
+                except (ValueError, CoercionFailed):
+                    pass
+
+    def cofactor_nf(self, cand) -> sympy.Expr:
+        """The cofactor's normal form (linear: the sum of the factors' normal forms)."""
+        self._base_normal_forms()
+        if cand.combo not in self._cofactors:
+            self._cofactors[cand.combo] = sympy.expand(
+                sum((self._base_nf[i] for i in cand.combo), sympy.Integer(0)))
+        return self._cofactors[cand.combo]
+
+    def cofactor_symbols(self, cand) -> set | None:
+        """The symbols of the cofactor's normal form; None when it is 0.  (The sum of the
+        factors' normal forms as polynomials: no expression is built.)"""
+        self._base_normal_forms()
+        if self._base_polys is None or cand.combo in self._cofactors:
+            c = self.cofactor_nf(cand)
+            return None if c == 0 else c.free_symbols
+        gens, polys = self._base_polys
+        total = polys[cand.combo[0]]
+        for i in cand.combo[1:]:
+            total = total + polys[i]
+        if not total:
+            return None
+        return {g for g, k in zip(gens, total.degrees()) if k > 0}
 
     def usable(self, cand, *, integral=False) -> bool:
         """Cofactor in bounded variables (0 for an integral) and not constant on S."""
-        c = self.cofactor_nf(cand)
-        if (integral and c != 0) or not self.in_bounded(c):
+        support = self.cofactor_symbols(cand)
+        if (integral and support is not None) or (support or set()) & set(self.unbounded()):
             return False
         if cand.constant is None:
             cand.constant = not self.nf(self.polynomial(cand)).free_symbols & set(self.state)
@@ -481,7 +525,7 @@ class _Search:
 
     # -- rule: reciprocal bound ----------------------------------------------------------------
     def by_reciprocal(self, x) -> bool:
-        ordered = sorted(self.candidates or [], key=lambda c: self.cofactor_nf(c) != 0)
+        ordered = sorted(self.candidates or [], key=lambda c: self.cofactor_symbols(c) is not None)
         for cand in ordered:
             if not self.usable(cand):
                 continue
