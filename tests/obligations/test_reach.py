@@ -609,20 +609,19 @@ def test_existence_rules_on_small_fields(what, rhs, S, complete):
         assert proof.premises == () and proof.unbounded
 
 
-def test_abstracted_terms_in_reachability_formulas_are_their_variables():
+def test_abstracted_terms_in_reachability_formulas_are_their_variables(default):
     """sin(phi) and 1/d in a lemma's formulas are h and e (as in the dynamics): the same
-    obligations as the default's."""
+    obligations as the default's (those of the module's fixture: built once)."""
     text = mutate(default_text(), "to: d^2 + 2*d*h <= 0, progress: d,",
                   "to: d^2 + 2*d*sin(phi) <= 0 & 1/d > 0, progress: d,")
     obs = {ob.id: ob for ob in build_obligations(model_of(text), ("reachability/reach3/init",))}
-    ref = {ob.id: ob for ob in build_obligations(model_of(default_text()),
-                                                 ("reachability/reach3/init",))}
+    ref = {ob.id: (ob, r) for ob, r in zip(default[1], default[2])}
     ob = obs["reachability/reach3/init"]
     assert "sin" not in str(ob.formula) and "1/d" not in str(ob.formula)
     e = model_of(text).symbols["e"]
     assert e in ob.formula.free_symbols
     assert Z3.check(ob, 30).verdict is Verdict.PROVED
-    assert Z3.check(ref["reachability/reach3/init"], 30).verdict is Verdict.PROVED
+    assert ref["reachability/reach3/init"][1].verdict is Verdict.PROVED
 
 
 @pytest.mark.slow
