@@ -137,14 +137,19 @@ def falsifies(ob: Obligation, values: Mapping[str, sympy.Expr]) -> bool | None:
     """Does the state falsify the obligation?  Exact: substitute and decide each comparison
     on algebraic numbers with sympy (signs of algebraic numbers are decided by isolating
     intervals refined until they exclude zero, or by an exact zero test).  None: could not
-    decide (never treated as a refutation)."""
+    decide (never treated as a refutation).  A state with a single irrational value (as
+    ``s = sqrt(2)``, several symbols may share it) is decided in that value's number field:
+    a comparison's polynomial in it is reduced by its minimal polynomial (zero iff the
+    remainder is), instead of a minimal polynomial per comparison."""
     subs = {}
     for sym in ob.closed_formula.free_symbols:
         if sym.name not in values:
             return None
         subs[sym] = values[sym.name]
+    sign = _sign_at(subs)
+
     def atom(rel):
-        s = exact_sign(sympy.expand((rel.lhs - rel.rhs).xreplace(subs)))
+        s = sign(rel.lhs - rel.rhs)
         return {"==": s == 0, "!=": s != 0, "<": s < 0, "<=": s <= 0, ">": s > 0,
                 ">=": s >= 0}[rel.rel_op]
 
@@ -153,6 +158,41 @@ def falsifies(ob: Obligation, values: Mapping[str, sympy.Expr]) -> bool | None:
     except (Undecided, ValueError):
         return None
     return value is False
+
+
+def _sign_at(subs: dict):
+    """expression -> its sign at the point ``subs`` (exact; Undecided when it cannot be)."""
+    def generic(e) -> int:
+        return exact_sign(sympy.expand(e.xreplace(subs)))
+    irrational = {v for v in subs.values() if not v.is_Rational}
+    if len(irrational) != 1:
+        return generic
+    alpha = irrational.pop()
+    gen = sympy.Dummy("alpha")
+    try:
+        field = sympy.Poly(sympy.minimal_polynomial(alpha, gen), gen)
+    except Exception:  # noqa: BLE001 - sympy raises several kinds here
+        return generic
+    if field.degree() < 2 or field.domain not in (sympy.ZZ, sympy.QQ):
+        return generic
+    in_gen = {s: (gen if v == alpha else v) for s, v in subs.items()}
+
+    def in_field(e) -> int:
+        q = sympy.expand(e.xreplace(in_gen))
+        if q.is_Rational:
+            return int(sympy.sign(q))
+        try:
+            poly = sympy.Poly(q, gen)
+        except sympy.PolynomialError:
+            return generic(e)
+        if poly.domain not in (sympy.ZZ, sympy.QQ):
+            return generic(e)        # another irrational number written in the formula
+        rest = poly.rem(field)
+        if rest.is_zero:
+            return 0
+        # nonzero: the field polynomial is irreducible and of higher degree
+        return _nonzero_sign(rest.as_expr().xreplace({gen: alpha}))
+    return in_field
 
 
 class Undecided(Exception):
@@ -173,7 +213,13 @@ def exact_sign(expr: sympy.Expr) -> int:
         return int(sympy.sign(root))
     if sympy.Poly(mp, x).eval(0) == 0:  # pragma: no cover - irreducible of degree > 1
         raise Undecided
-    # nonzero: the sign is the sign of a sufficiently precise numerical value
+    return _nonzero_sign(expr)
+
+
+def _nonzero_sign(expr: sympy.Expr) -> int:
+    """The sign of a number known to be nonzero: that of a sufficiently precise value."""
+    if expr.is_Rational:
+        return int(sympy.sign(expr))
     for prec in (30, 60, 120, 240):
         val = sympy.N(expr, prec)
         if val != 0 and abs(val) > sympy.Float(10) ** (-prec // 2):

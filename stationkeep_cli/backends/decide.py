@@ -7,20 +7,28 @@ with every process below it -- when the obligation's time limit (plus a small gr
 the result is then UNKNOWN "time limit".  Ctrl-C (KeyboardInterrupt in the parent) kills every
 worker and re-raises at once.  Inside a worker, for one obligation:
 
-1. **exact simplification**: negation normal form with every atom ``p ~ 0`` (``lie.atoms_nnf``),
-   comparisons between numbers decided exactly (algebraic numbers included);
+1. **exact simplification** (``simplify``): negation normal form with every atom ``p ~ 0`` in
+   one sign, comparisons between numbers decided exactly (algebraic numbers included), an atom
+   beside its negation folded -- one walk with memoised atoms (``_SIMPLIFIER``, one per
+   worker), not sympy's canonicalising constructors;
 2. **splitting**: ``A -> B & C`` is decided as ``A -> B`` and ``A -> C`` (nested implications and
    conjunctions likewise), each part on its own and cached on its own; the obligation is proved
    iff every part is, and a counterexample of one part is one of the whole -- it is re-checked
    exactly against the whole formula;
 3. **the cache** (below), part by part;
-4. **a cheap falsifier**: exact evaluation (rationals, ``fractions.Fraction``) at sampled points --
-   small integers, halves, thirds, ... -- and at points on the equations of the hypothesis where
-   one variable can be solved for (linear: rational; quadratic: a square root); any hit is
-   re-checked exactly (``falsifies``) against the whole obligation;
+4. **a cheap falsifier**, first: exact evaluation (rationals, in integers over a common
+   denominator) at a fixed, seeded sequence of ``MAX_POINTS`` sample points -- small integers,
+   halves, thirds, ... -- put on the equations of the hypothesis where one variable can be
+   solved for (linear: rational; quadratic: a square root); any hit is re-checked exactly
+   (``falsifies``) against the whole obligation.  Bounded by a number of points, not by time
+   (deterministic, and cheap on the valid parts, most of them, which no point can falsify):
+   only the first ``FIRST_POINTS`` are tried before z3's head start, the rest only for a part
+   that z3 did not decide in it (a rational counterexample found cheaply is worth more than
+   z3's, often algebraic, whose re-check costs a minimal polynomial; a proof is z3's anyway);
 5. **the race**: z3 first has a head start of ``HEAD_START_S`` alone, in the worker itself
    (``_head_start``: most parts are decided by z3 in milliseconds, less than a fork costs);
-   then the chosen backends decide each remaining part in parallel, each in a contained
+   then, after the rest of the sample points, the chosen backends decide each remaining part
+   in parallel, each in a contained
    child process of the worker (``procs``): the first proof or the first exactly re-checked
    counterexample wins and the others are killed (``auto``; QEPCAD B joins only when the formula
    is small enough for cylindrical algebraic decomposition, ``qepcad_suits``).  With ``all``
@@ -30,7 +38,7 @@ worker and re-raises at once.  Inside a worker, for one obligation:
 **Cache**: a persistent store of PROVED and REFUTED answers (never UNKNOWN) under
 ``cache_dir``, else ``$SKVERIFY_CACHE_DIR``, else ``$XDG_CACHE_HOME/skverify`` (default
 ``~/.cache/skverify``).  The key is the canonical form of the (simplified) part -- atoms
-normalised as ``lie.atoms_nnf`` does, symbols renamed ``v0, v1, ...`` in an order that does not
+``p ~ 0`` in one sign (``p``'s first term positive), symbols renamed ``v0, v1, ...`` in an order that does not
 depend on their names (a degree signature, ties by first occurrence in sympy's canonical
 printing) -- plus the backend choice and the backends' versions.  A refutation is stored with its
 counterexample (exact: rationals, or a real root of an integer polynomial by index), which is
@@ -38,12 +46,13 @@ mapped back to the obligation's own names and re-checked exactly on load; an ent
 load or to re-check, or a damaged file (each record carries its key and a checksum), is
 ignored (a miss), never trusted.
 
-One piece (about 1050 lines): simplification, splitting, sampling, the cache and the race are the stages of one decision and share its worker protocol.
+One piece (about 1200 lines): splitting, sampling, the cache and the race are the stages of one decision and share its worker protocol (simplification is in ``simplify``).
 """
 from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import random
 import re
@@ -73,6 +82,8 @@ __all__ = ["Decider", "CHOICES", "qepcad_suits", "canonical", "split", "simplify
 CHOICES = ("auto", "all", "z3", "cvc5", "qepcad")
 GRACE_S = 0.5            # the parent kills a worker at timeout_s + GRACE_S
 HEAD_START_S = 0.2       # auto: z3 runs alone this long before the others join the race
+FIRST_POINTS = 64        # sample points tried before z3's head start ...
+MAX_POINTS = 300         # ... and the rest of them, when z3 did not decide, before the race
 FORMAT = 1               # cache record format
 
 _REL = sympy.core.relational.Relational
@@ -223,6 +234,55 @@ def _peval(terms, point) -> Fraction:
     return total
 
 
+class _Terms:
+    """A compiled polynomial for exact evaluation at rational points in integers: coefficients
+    over one denominator (``scale``), the point over one denominator (``_scaled``), so that a
+    value costs one ``Fraction`` instead of one per operation, and a sign none."""
+
+    __slots__ = ("terms", "floats", "scale", "ints", "degree")
+
+    def __init__(self, terms: list):
+        self.terms = terms                       # [(Fraction, exponents)]
+        self.floats = [(_float(c), m) for c, m in terms]    # for floating-point filters
+        scale = 1
+        for c, _ in terms:
+            scale = scale * c.denominator // math.gcd(scale, c.denominator)
+        self.scale = scale
+        self.ints = [(int(c * scale), [(i, k) for i, k in enumerate(m) if k], sum(m))
+                     for c, m in terms]
+        self.degree = max((d for _, _, d in self.ints), default=0)
+
+    def numerator(self, point) -> int:
+        """The value at ``point`` (``_scaled``) times ``scale * den**degree`` (> 0)."""
+        nums, den = point
+        top = self.degree
+        total = 0
+        for a, exps, d in self.ints:
+            t = a * den ** (top - d) if d != top else a
+            for i, k in exps:
+                t *= nums[i] ** k
+            total += t
+        return total
+
+    def value(self, point) -> Fraction:
+        return Fraction(self.numerator(point), self.scale * point[1] ** self.degree)
+
+
+def _float(c: Fraction) -> float:
+    try:
+        return float(c)
+    except OverflowError:
+        return math.copysign(math.inf, c)
+
+
+def _scaled(values) -> tuple:
+    """Rational values -> (integer numerators, common denominator)."""
+    den = 1
+    for v in values:
+        den = den * v.denominator // math.gcd(den, v.denominator)
+    return [v.numerator * (den // v.denominator) for v in values], den
+
+
 _OPS = {"==": lambda v: v == 0, "!=": lambda v: v != 0, "<": lambda v: v < 0,
         "<=": lambda v: v <= 0, ">": lambda v: v > 0, ">=": lambda v: v >= 0}
 
@@ -237,10 +297,11 @@ _NUMERIC = {"==": lambda v: abs(v) <= _EPS, "!=": lambda v: abs(v) > _EPS,
 
 def _evaluator(f, syms, ops=None, compiled: dict | None = None):
     """f (NNF, atoms p ~ 0) -> a function point -> bool.  ``ops`` None: exact (rational
-    points); _STRICT / _LENIENT: floating-point filters whose atoms are true only when robustly
+    points, given as ``_scaled``); _STRICT / _LENIENT: floating-point filters whose atoms are true only when robustly
     true / whenever they may be true (NNF is monotone in its atoms, so the whole formula is
     under- / over-approximated: a filter only, every hit is then checked exactly).
     ``compiled``: atom -> term list, shared between evaluators."""
+    exact = ops is None or ops is _OPS
     ops = _OPS if ops is None else ops
     compiled = {} if compiled is None else compiled
     if f is sympy.true:
@@ -254,9 +315,13 @@ def _evaluator(f, syms, ops=None, compiled: dict | None = None):
         return lambda pt: any(g(pt) for g in parts)
     if isinstance(f, _REL):
         if f not in compiled:
-            compiled[f] = _compile(sympy.expand(f.lhs - f.rhs), syms)
-        terms = compiled[f]
+            p = f.lhs if f.rhs == 0 else sympy.expand(f.lhs - f.rhs)
+            compiled[f] = _Terms(_compile(p, syms))
+        poly = compiled[f]
         op = ops[f.rel_op]
+        if exact:          # the sign of the value is the numerator's
+            return lambda pt: op(poly.numerator(pt))
+        terms = poly.floats
         return lambda pt: op(_peval(terms, pt))
     raise _NotRational
 
@@ -279,10 +344,10 @@ def _solvers(equations, syms):
         if best is None:
             continue
         i, d = best
-        compiled = [[(c, m[:i] + (0,) + m[i + 1:]) for c, m in terms if m[i] == k]
+        compiled = [_Terms([(c, m[:i] + (0,) + m[i + 1:]) for c, m in terms if m[i] == k])
                     for k in range(d + 1)]                          # c0, c1[, c2]
         used.add(i)
-        out.append((i, compiled, [_term_expr(t, syms) for t in compiled]))
+        out.append((i, compiled, [_term_expr(t.terms, syms) for t in compiled]))
     return out
 
 
@@ -323,9 +388,10 @@ def _on_equations(pt, syms, solvers, rng, roots=None, exact=True):
         return exact_sign(v)
     for i, compiled, exprs in solvers:
         if not irrational:
-            c = [_peval(t, vals) for t in compiled]
+            point = _scaled(vals)
+            c = [t.value(point) for t in compiled]
         elif floating:
-            c = [_peval(t, vals) for t in compiled]
+            c = [_peval(t.floats, vals) for t in compiled]
         else:
             subs = {s: _exact(v) for s, v in zip(syms, vals)}
             c = [sympy.expand(e.xreplace(subs)) for e in exprs]
@@ -365,13 +431,14 @@ def _sampling_tests(f, syms: list, nnf) -> tuple:
     shared: dict = {}
     if nnf is None:
         neg = simplify(sympy.Not(f))
-        test = _evaluator(neg, syms, None, shared)
+        exact = _evaluator(neg, syms, None, shared)
+        test = lambda pt: exact(_scaled(pt))  # noqa: E731
         maybe = _evaluator(neg, syms, _NUMERIC, shared)
         eqs = [a for a in (neg.args if isinstance(neg, sympy.And) else [neg]) if isinstance(a, _REL) and a.rel_op == "=="]
     else:
         holds = _evaluator(nnf, syms, None, shared)
         robust = _evaluator(nnf, syms, _NUMERIC, shared)
-        test = lambda pt: not holds(pt)  # noqa: E731
+        test = lambda pt: not holds(_scaled(pt))  # noqa: E731
         maybe = lambda pt: not robust(pt)  # noqa: E731
         eqs = [a for a in (nnf.args if isinstance(nnf, sympy.Or) else [nnf])
                if isinstance(a, _REL) and a.rel_op == "!="]
@@ -389,12 +456,32 @@ def _sample_points(n: int, max_points: int, rng):
     return itertools.chain(grid, randoms)
 
 
-def sample_counterexample(ob: Obligation, *, nnf=None, budget_s: float = 0.05,
-                          max_points: int = 300, irrational_points: int = 2):
+class _RootSigns:
+    """The signs of the square roots chosen at one sample point: pseudo-random (a 64-bit
+    linear congruential sequence), seeded by the point's index, so that the points from
+    ``start`` on are the same whether or not those before them were evaluated."""
+
+    def __init__(self, index: int):
+        self.state = ((index + 1) * 0x9E3779B97F4A7C15) & _MASK64
+
+    def random(self) -> float:
+        self.state = (self.state * 6364136223846793005 + 1442695040888963407) & _MASK64
+        return (self.state >> 11) / float(1 << 53)
+
+
+_MASK64 = (1 << 64) - 1
+_SEED = 20261217
+
+
+def sample_counterexample(ob: Obligation, *, nnf=None, budget_s: float | None = None,
+                          max_points: int = 300, start: int = 0, stop: int | None = None,
+                          irrational_points: int = 2):
     """A state that falsifies ``ob`` exactly (re-checked with ``falsifies``), found
     by exact evaluation at sampled points, or None.  ``nnf``: a formula that implies the
     obligation's closed formula, already simplified (one part of it): the points are sought
-    where it is false."""
+    where it is false.  The points are a fixed sequence of ``max_points`` (``_sample_points``,
+    seeded): those from ``start`` to ``stop`` are evaluated, so that a decision can try the
+    first few, then a backend, then the rest.  ``budget_s``: a bound on the wall time too."""
     f = ob.closed_formula if nnf is None else nnf
     syms = sorted(f.free_symbols, key=lambda s: s.name)
     if not syms:
@@ -404,14 +491,18 @@ def sample_counterexample(ob: Obligation, *, nnf=None, budget_s: float = 0.05,
     except _NotRational:
         return None
     whole = {s.name for s in ob.closed_formula.free_symbols}
-    stop = time.monotonic() + budget_s
-    rng = random.Random(20261217)
+    stop = max_points if stop is None else min(stop, max_points)
+    end = None if budget_s is None else time.monotonic() + budget_s
     seen: set = set()
     irrational_tries = 0
-    for count, pt in enumerate(_sample_points(len(syms), max_points, rng)):
-        if count >= max_points or time.monotonic() > stop:
+    points = _sample_points(len(syms), max_points, random.Random(_SEED))
+    for count, pt in enumerate(points):
+        if count >= stop or (end is not None and time.monotonic() > end):
             return None
-        solved = _on_equations(pt, syms, solvers, rng, exact=False)
+        if count < start:
+            continue
+        signs = _RootSigns(count)
+        solved = _on_equations(pt, syms, solvers, signs, exact=False)
         if solved is None:
             continue
         vals, irrational, chosen = solved
@@ -429,7 +520,7 @@ def sample_counterexample(ob: Obligation, *, nnf=None, budget_s: float = 0.05,
             if irrational_tries >= irrational_points:
                 continue
             irrational_tries += 1
-            again = _on_equations(pt, syms, solvers, rng, roots=chosen, exact=True)
+            again = _on_equations(pt, syms, solvers, signs, roots=chosen, exact=True)
             if again is None:
                 continue
             vals = again[0]
@@ -745,7 +836,7 @@ def _decide_task(ob: Obligation, cfg: dict) -> tuple:
         return task.done(Verdict.PROVED, backends, None,
                          part_results[0].reason if len(part_results) == 1 else
                          f"all {len(part_results)} parts proved", part_results, cached=True)
-    answer = _sample_parts(task, keyed)
+    answer = _sample_parts(task, keyed, 0, FIRST_POINTS)
     if answer is None:
         answer = _race_parts(task, keyed, part_results)
     return answer if answer is not None else _combined_answer(task, part_results)
@@ -816,12 +907,16 @@ def _look_up_parts(task: _Task, parts: list, part_results: list) -> tuple:
     return keyed, None
 
 
-def _sample_parts(task: _Task, keyed: list):
-    """The cheap falsifier, part by part: a refuting answer, or None."""
+def _sample_parts(task: _Task, keyed: list, start: int, stop: int):
+    """The cheap falsifier, part by part, at the sample points from ``start`` to ``stop``
+    (``sample_counterexample``; stopping at the deadline): a refuting answer, or None."""
     sampled = "counterexample by exact evaluation at a sampled point (re-checked exactly)"
-    budget = min(0.02, max(0.005, 0.002 * task.timeout_s)) / len(keyed)
     for p, key, order in keyed:
-        cex = sample_counterexample(task.ob, nnf=p, budget_s=budget)
+        left = task.deadline - time.monotonic()
+        if left <= 0:
+            return None
+        cex = sample_counterexample(task.ob, nnf=p, budget_s=left, max_points=MAX_POINTS,
+                                    start=start, stop=stop)
         if cex is not None:
             task.info["sampled"] = True
             if key:
@@ -846,6 +941,10 @@ def _race_parts(task: _Task, keyed: list, part_results: list):
                                        "time limit"))
             break
         results = _head_start(pob, racers, choice, task.deadline)
+        if results is None or results[0].verdict is Verdict.UNKNOWN:
+            answer = _sample_parts(task, [(p, key, order)], FIRST_POINTS, MAX_POINTS)
+            if answer is not None:
+                return answer
         if results is None:
             results = _race(pob, racers, choice == "all", task.deadline)
         r = combine(pob, results)

@@ -7,6 +7,8 @@ non-integer powers) is UNKNOWN, never PROVED.
 """
 from __future__ import annotations
 
+import os
+
 import sympy
 
 from ..maths.algebraic import NotAlgebraic, defining_facts
@@ -14,7 +16,7 @@ from ..errors import Unsupported
 from ..obligation import Obligation
 from .base import Backend, Raw
 
-__all__ = ["Z3Backend", "to_z3", "value", "version"]
+__all__ = ["Z3Backend", "to_z3", "value", "version", "shared_context"]
 
 try:  # a backend whose library is missing is simply unavailable
     import z3
@@ -27,53 +29,87 @@ def to_z3(f, ctx, table: dict, facts: list | None = None):
     constants (filled as it goes).  An irrational algebraic number written inline (sqrt(2)/2)
     becomes a fresh constant whose defining facts are appended to ``facts``; without a
     ``facts`` list such numbers are Unsupported."""
-    conv = lambda x: to_z3(x, ctx, table, facts)  # noqa: E731
-    if f.is_number if isinstance(f, sympy.Expr) else False:
-        if not f.is_Rational:
-            return _algebraic(f, ctx, table, facts)
-    if f is sympy.true:
-        return z3.BoolVal(True, ctx)
-    if f is sympy.false:
-        return z3.BoolVal(False, ctx)
-    if isinstance(f, sympy.Symbol):
-        if f not in table:
-            table[f] = z3.Real(f.name, ctx)
-        return table[f]
-    if isinstance(f, sympy.Integer):
-        return z3.RealVal(int(f), ctx)
-    if isinstance(f, sympy.Rational):
-        return z3.Q(int(f.p), int(f.q), ctx)
-    if isinstance(f, sympy.Add):
-        return z3.Sum([conv(a) for a in f.args])
-    if isinstance(f, sympy.Mul):
-        return z3.Product([conv(a) for a in f.args])
-    if isinstance(f, sympy.Pow):
-        base, ex = f.args
-        if ex.is_Integer and ex >= 0:
-            b = conv(base)
-            if int(ex) == 0:
-                return z3.RealVal(1, ctx)
-            out = b
-            for _ in range(int(ex) - 1):
-                out = out * b
-            return out
-        raise Unsupported(f"power {f} (only non-negative integer exponents)")
-    if isinstance(f, sympy.And):
-        return z3.And([conv(a) for a in f.args])
-    if isinstance(f, sympy.Or):
-        return z3.Or([conv(a) for a in f.args])
-    if isinstance(f, sympy.Not):
-        return z3.Not(conv(f.args[0]))
-    if isinstance(f, sympy.Implies):
-        return z3.Implies(conv(f.args[0]), conv(f.args[1]))
-    if isinstance(f, sympy.Equivalent):
-        args = [conv(a) for a in f.args]
-        return z3.And([a == args[0] for a in args[1:]])
-    if isinstance(f, sympy.core.relational.Relational):
-        a, b = conv(f.lhs), conv(f.rhs)
-        return {"==": lambda: a == b, "!=": lambda: a != b, "<": lambda: a < b,
-                "<=": lambda: a <= b, ">": lambda: a > b, ">=": lambda: a >= b}[f.rel_op]()
-    raise Unsupported(f"{type(f).__name__} {f} is not real arithmetic (z3)")
+    return _Converter(ctx, table, facts).term(f)
+
+
+_COMPARE = {"==": "Z3_mk_eq", "<": "Z3_mk_lt", "<=": "Z3_mk_le", ">": "Z3_mk_gt",
+            ">=": "Z3_mk_ge"}
+_REFLECTED = {"==": "==", "!=": "!=", "<": ">", "<=": ">=", ">": "<", ">=": "<="}
+
+
+class _Converter:
+    """One conversion: every subterm converted once (``memo``: a polynomial's powers and
+    repeated atoms are shared), sums, products and comparisons built by z3's C API directly
+    (every argument is a real term already: the Python API's coercions are skipped)."""
+
+    def __init__(self, ctx, table: dict, facts):
+        self.ctx, self.ref, self.table, self.facts = ctx, ctx.ref(), table, facts
+        self.memo: dict = {}
+
+    def term(self, f):
+        out = self.memo.get(f)
+        if out is None:
+            out = self.memo[f] = self._convert(f)
+        return out
+
+    def _nary(self, fn, args, wrap):
+        arr = (z3.Ast * len(args))(*[a.as_ast() for a in args])
+        return wrap(fn(self.ref, len(args), arr), self.ctx)
+
+    def _convert(self, f):
+        ctx = self.ctx
+        if f.is_number if isinstance(f, sympy.Expr) else False:
+            if not f.is_Rational:
+                return _algebraic(f, ctx, self.table, self.facts)
+        if f is sympy.true:
+            return z3.BoolVal(True, ctx)
+        if f is sympy.false:
+            return z3.BoolVal(False, ctx)
+        if isinstance(f, sympy.Symbol):
+            if f not in self.table:
+                self.table[f] = z3.Real(f.name, ctx)
+            return self.table[f]
+        if isinstance(f, sympy.Integer):
+            return z3.RealVal(int(f), ctx)
+        if isinstance(f, sympy.Rational):
+            return z3.Q(int(f.p), int(f.q), ctx)
+        if isinstance(f, sympy.Add):
+            return self._nary(z3.Z3_mk_add, [self.term(a) for a in f.args], z3.ArithRef)
+        if isinstance(f, sympy.Mul):
+            return self._nary(z3.Z3_mk_mul, [self.term(a) for a in f.args], z3.ArithRef)
+        if isinstance(f, sympy.Pow):
+            base, ex = f.args
+            if ex.is_Integer and ex >= 0:
+                if int(ex) == 0:
+                    return z3.RealVal(1, ctx)
+                b = out = self.term(base)
+                for _ in range(int(ex) - 1):         # ((b*b)*b)..., as b*b*b in Python
+                    out = self._nary(z3.Z3_mk_mul, [out, b], z3.ArithRef)
+                return out
+            raise Unsupported(f"power {f} (only non-negative integer exponents)")
+        return self._connective(f)
+
+    def _connective(self, f):
+        if isinstance(f, sympy.And):
+            return self._nary(z3.Z3_mk_and, [self.term(a) for a in f.args], z3.BoolRef)
+        if isinstance(f, sympy.Or):
+            return self._nary(z3.Z3_mk_or, [self.term(a) for a in f.args], z3.BoolRef)
+        if isinstance(f, sympy.Not):
+            return z3.Not(self.term(f.args[0]))
+        if isinstance(f, sympy.Implies):
+            return z3.Implies(self.term(f.args[0]), self.term(f.args[1]))
+        if isinstance(f, sympy.Equivalent):
+            args = [self.term(a) for a in f.args]
+            return z3.And([a == args[0] for a in args[1:]])
+        if isinstance(f, sympy.core.relational.Relational):
+            a, b, op = self.term(f.lhs), self.term(f.rhs), f.rel_op
+            if type(b) is not type(a) and issubclass(type(b), type(a)):
+                a, b, op = b, a, _REFLECTED[op]     # as Python orients ``a < b`` (0 > x)
+            if op == "!=":
+                return self._nary(z3.Z3_mk_distinct, [a, b], z3.BoolRef)
+            fn = getattr(z3, _COMPARE[op])
+            return z3.BoolRef(fn(self.ref, a.as_ast(), b.as_ast()), self.ctx)
+        raise Unsupported(f"{type(f).__name__} {f} is not real arithmetic (z3)")
 
 
 def _algebraic(number, ctx, table, facts):
@@ -91,6 +127,26 @@ def _algebraic(number, ctx, table, facts):
         facts.append(to_z3(definition, ctx, sub_table, None))
         table[key] = const
     return table[key]
+
+
+_SHARED: dict = {"pid": None, "context": None, "uses": 0}
+_CONTEXT_USES = 1000          # decisions per context, then a fresh one (its symbols dropped)
+_INHERITED: list = []         # contexts of the parent, in a forked child: never freed there
+
+
+def shared_context():
+    """This process's z3 context, one for every decision (each with a solver of its own):
+    creating a context costs about 15 ms, more than most decisions take.  A forked child
+    makes its own (the parent's is kept, not freed); a context is renewed after
+    ``_CONTEXT_USES`` decisions.  Measured on the default spec's parts and tests/cases.py:
+    the same verdicts and models as with a context per decision."""
+    pid = os.getpid()
+    if _SHARED["pid"] != pid or _SHARED["uses"] >= _CONTEXT_USES:
+        if _SHARED["pid"] != pid and _SHARED["context"] is not None:
+            _INHERITED.append(_SHARED["context"])
+        _SHARED.update(pid=pid, context=z3.Context(), uses=0)
+    _SHARED["uses"] += 1
+    return _SHARED["context"]
 
 
 def version() -> str:
@@ -133,7 +189,7 @@ class Z3Backend(Backend):
         return version()
 
     def decide(self, ob: Obligation, timeout_s: float = 30.0) -> Raw:
-        ctx = z3.Context()
+        ctx = shared_context()
         table: dict = {}
         facts: list = []
         goal = to_z3(ob.closed_formula, ctx, table, facts)     # Unsupported: UNKNOWN

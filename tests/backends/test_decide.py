@@ -129,6 +129,25 @@ def test_the_sampler_finds_rational_and_irrational_counterexamples():
         assert decide.sample_counterexample(_ob(f), budget_s=0.2) is None
 
 
+
+def test_the_sampler_is_bounded_by_points_and_resumable():
+    # false only where 3x - 2y = 1 and x > 7/3 (exact rationals: no float decides this)
+    f = sympy.Implies(sympy.Eq(3 * x - 2 * y, 1), x * 3 <= 7)
+    ob = _ob(f)
+    whole = decide.sample_counterexample(ob)
+    assert whole is not None and falsifies(ob, whole) is True
+    # the same points whether the first ones were evaluated or not: find where it hits ...
+    hit = next(n for n in range(1, 301) if decide.sample_counterexample(ob, stop=n))
+    assert decide.sample_counterexample(ob, stop=hit - 1) is None
+    assert decide.sample_counterexample(ob, start=hit - 1, stop=hit) == whole
+    # ... and exact evaluation at rational points (false at x = 2, y = 0; the last one is
+    # zero at x = 1/3 exactly, where a float may come out negative)
+    g = sympy.Implies(sympy.And(x >= 0, y >= 0), x * y + sympy.Rational(1, 3) > x ** 2 / 7)
+    cex = decide.sample_counterexample(_ob(g))
+    assert cex is not None and falsifies(_ob(g), cex) is True
+    assert decide.sample_counterexample(
+        _ob(sympy.Implies(x > 0, 3 * x ** 2 - 2 * x + sympy.Rational(1, 3) >= 0))) is None
+
 def test_the_sampler_refutes_before_any_backend(tmp_path):
     with Decider("auto", timeout_s=20, cache=False) as d:
         r = d.decide([_ob(sympy.Implies(x >= 0, -x < 0))])[0]
