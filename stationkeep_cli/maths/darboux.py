@@ -984,7 +984,7 @@ def _normalise(ring: _Ring, p):
 def darboux_polynomials(field: Mapping, variables: Sequence, degree: int, *,
                         constants: Mapping | None = None, modulo: Sequence | None = None,
                         max_branches: int = 20000, time_limit: float | None = None,
-                        check: bool = True) -> DarbouxResult:
+                        check: bool = True, space_bases: bool = True) -> DarbouxResult:
     """A basis of the Darboux polynomials of ``field`` on ``variables`` up to total degree
     ``degree`` (see the module docstring for the method and why it is complete).
 
@@ -994,6 +994,8 @@ def darboux_polynomials(field: Mapping, variables: Sequence, degree: int, *,
     a ``value``).  ``modulo``: polynomials or equations generating an ideal to search modulo.
     ``max_branches`` and ``time_limit`` (seconds, checked between elimination steps) bound the
     spectrum search; when either is reached the result says it is incomplete.
+    ``space_bases=False``: the result lists the polynomials only (its ``spaces`` is empty; the
+    bases of the cofactor spaces are neither written out nor re-checked).
     """
     t0 = time.perf_counter()
     if degree < 1:
@@ -1011,7 +1013,7 @@ def darboux_polynomials(field: Mapping, variables: Sequence, degree: int, *,
     recheck = ((lambda p, c: _check(p, c, field_exprs, variables, modulo_sym, K)) if check
                else None)
     out_polys = _listed_polynomials(system, spaces, degree, recheck, notes)
-    out_spaces = _space_bases(system, spaces, recheck)
+    out_spaces = _space_bases(system, spaces, recheck) if space_bases else []
     template = tuple(ring.to_expr(ring.monomial(g)) for g in system.template)
     scope = _scope(K, degree, modulo_sym, complete, extension, notes)
     return DarbouxResult(field=field_exprs, variables=variables, degree=degree,

@@ -664,7 +664,7 @@ class ReachabilityBuilder:
             return out
         try:
             result = darboux_polynomials(mode.field, state, 2, constants=self.model.constants,
-                                         modulo=eqs, time_limit=DARBOUX_SECONDS)
+                                         modulo=eqs, time_limit=DARBOUX_SECONDS, space_bases=False)
         except (ValueError, ArithmeticError, RuntimeError, NotImplementedError,
                 sympy.PolynomialError):
             result = None

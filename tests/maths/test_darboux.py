@@ -378,3 +378,19 @@ def test_both_routes_to_the_spectrum_agree(pc, H, A, B, qc):
     finally:
         darboux._PEEL_TOP_DEGREE = True
     assert spaces[0] == spaces[1]
+
+
+def test_without_space_bases_the_same_polynomials_and_no_spaces():
+    """space_bases=False (the reachability builder's call): the listed polynomials, their
+    cofactors and the scope are unchanged; only the bases of the cofactor spaces are left out."""
+    a, b, c, dd = R(3, 2), R(1, 3), R(2), R(5, 4)
+    for field, gens, modulo in [({x: x * (a - b * y), y: y * (c * x - dd)}, (x, y), None),
+                                ({x: -y, y: x}, (x, y), None),
+                                ({x: -y * z, y: x * z, z: sympy.Integer(0)}, (x, y, z),
+                                 [x ** 2 + y ** 2 - 1])]:
+        full = darboux_polynomials(field, gens, 2, modulo=modulo)
+        short = darboux_polynomials(field, gens, 2, modulo=modulo, space_bases=False)
+        assert short.polynomials == full.polynomials and full.polynomials
+        assert (short.complete, short.scope, short.notes) == (full.complete, full.scope,
+                                                               full.notes)
+        assert short.spaces == () and full.spaces
