@@ -47,9 +47,10 @@ def _start(model, text):
 
 
 _RUNS: dict = {}
+UNTIL = 40.0        # one horizon for the runs of this module, so that tests share them
 
 
-def _run(model, text, until=20.0, coordinates="polar"):
+def _run(model, text, until=UNTIL, coordinates="polar"):
     key = (text, until, coordinates)
     if key in _RUNS:
         return _RUNS[key]
@@ -295,8 +296,8 @@ def test_both_coordinates_enter_a_set_along_its_boundary_at_the_same_time(model)
     """The default start slides into V <= -1/2 and then runs on its boundary V = -1/2 (a level
     set of the turn mode): in it, up to the tolerance, in both coordinates."""
     for start in ("d=6, phi=1/2", "d=1.9, phi=5*pi/4"):
-        polar, _ = _run(model, start, until=40)
-        cart, _ = _run(model, start, until=40, coordinates="cartesian")
+        polar, _ = _run(model, start)
+        cart, _ = _run(model, start, coordinates="cartesian")
         p, c = polar.visits["attractor"], cart.visits["attractor"]
         assert len(p) == len(c) == 1 and p[0][1] is None and c[0][1] is None
         assert p[0][0] == pytest.approx(c[0][0], abs=1e-6)
@@ -312,7 +313,7 @@ def test_both_coordinates_enter_a_set_along_its_boundary_at_the_same_time(model)
 def test_regions_that_share_a_boundary_hand_over_at_one_time(model, start, coordinates):
     """Regions R1..R4 are disjoint: their visits never overlap and leave no gap where the
     trajectory crosses from one to the next (before: R2 [0, 2.55]; R3 [2.535, ...])."""
-    traj, _ = _run(model, start, until=25, coordinates=coordinates)
+    traj, _ = _run(model, start, coordinates=coordinates)
     iv = sorted((a, math.inf if b is None else b) for n in ("R1", "R2", "R3", "R4")
                 for a, b in traj.visits[n])
     assert iv[0][0] == 0.0 and iv[-1][1] == math.inf
