@@ -42,6 +42,13 @@ def model():
     return build_model(load_spec(None))
 
 
+@pytest.fixture(scope="module")
+def default_simulation():
+    """`skverify simulate` and `skverify simulate --json` on the default spec (its own start
+    and horizon), run once for the tests that read their output."""
+    return CliRunner().invoke(cli, ["simulate"]), CliRunner().invoke(cli, ["simulate", "--json"])
+
+
 def _start(model, text):
     return start_state(model, parse_assignments(text, model, file="--from"), file="--from")
 
@@ -268,7 +275,7 @@ simulation:
 """
 
 
-def test_the_report_names_the_models_own_coordinates(tmp_path):
+def test_the_report_names_the_models_own_coordinates(tmp_path, default_simulation):
     spec = tmp_path / "rotation.yaml"
     spec.write_text(ROTATION)
     r = CliRunner().invoke(cli, ["simulate", str(spec), "--until", "7"])
@@ -276,19 +283,19 @@ def test_the_report_names_the_models_own_coordinates(tmp_path):
     first = r.stdout.splitlines()[0]
     assert "in the model's coordinates (x, y), until t=7" in first and "polar" not in r.stdout
     assert "0 switches, 0 sliding intervals" in r.stdout
-    r = CliRunner().invoke(cli, ["simulate", "--until", "1"])
+    r, _ = default_simulation
     assert "in the model's coordinates (d, phi)" in r.stdout.splitlines()[0]
 
 
-def test_the_switch_count_is_the_number_of_switch_lines():
-    r = CliRunner().invoke(cli, ["simulate"])      # default start: 4 switches and one sliding
+def test_the_switch_count_is_the_number_of_switch_lines(default_simulation):
+    r, as_json = default_simulation                # default start: 4 switches and one sliding
     assert r.exit_code == 0, r.stderr
     lines = r.stdout.splitlines()
     switches = [ln for ln in lines if ln.split()[1:2] == ["switch"]]
     slides = [ln for ln in lines if ln.split()[1:2] == ["sliding-start"]]
     assert len(switches) == 4 and len(slides) == 1
     assert "; 4 switches, 1 sliding interval, " in lines[-2]
-    data = json.loads(CliRunner().invoke(cli, ["simulate", "--json"]).stdout)
+    data = json.loads(as_json.stdout)
     assert data["switches"] == sum(e["kind"] == "switch" for e in data["events"])
 
 
@@ -321,8 +328,8 @@ def test_regions_that_share_a_boundary_hand_over_at_one_time(model, start, coord
         assert a2 == b1                      # the same crossing time: no overlap, no gap
 
 
-def test_membership_is_reported_with_its_tolerance(tmp_path):
-    r = CliRunner().invoke(cli, ["simulate", "--until", "12"])
+def test_membership_is_reported_with_its_tolerance(tmp_path, default_simulation):
+    r, _ = default_simulation
     assert "(set membership up to a tolerance of 1e-07 times the size of each comparison" \
         in r.stdout
     text = mutate(default_text(), "  until: 40", "  until: 40\n  tolerance: 1/1000")
