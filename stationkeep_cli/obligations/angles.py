@@ -57,6 +57,7 @@ class AngleTranslator:
         self.angles: dict = {}
         self.fresh: dict = {}          # value -> (symbol, facts, value)
         self._constants: dict = {}     # value -> term (memo)
+        self._translated: dict = {}    # formula -> its translation (memo)
         abstracts = {v.abstracts: v.symbol for v in model.variables if v.abstracts is not None}
         for v in model.variables:
             if v.range is None:
@@ -149,10 +150,14 @@ class AngleTranslator:
 
     def facts_for(self, formula) -> Boolean:
         """The defining facts of the fresh constants that ``formula`` uses."""
+        if not self.fresh:             # (the free symbols of a large formula are not cheap)
+            return sympy.true
         used = formula.free_symbols if formula is not None else set()
         return sympy.And(*[facts for (sym, facts, _v) in self.fresh.values() if sym in used])
 
     def fresh_constants(self, formula) -> list:
+        if not self.fresh:
+            return []
         used = formula.free_symbols
         return [(sym, value) for (sym, _f, value) in self.fresh.values() if sym in used]
 
@@ -177,10 +182,13 @@ class AngleTranslator:
 
     # -- the translation ---------------------------------------------------------------------
     def translate(self, formula: Boolean) -> Boolean:
-        """The formula with every angle comparison replaced by its polynomial equivalent."""
-        if not self._mentions(formula):
-            return formula
-        return atoms_nnf(self._tr(atoms_nnf(formula)))
+        """The formula with every angle comparison replaced by its polynomial equivalent
+        (kept per formula: a translation only adds constants the first time)."""
+        if formula in self._translated:
+            return self._translated[formula]
+        out = atoms_nnf(self._tr(atoms_nnf(formula))) if self._mentions(formula) else formula
+        self._translated[formula] = out
+        return out
 
     def _tr(self, f):
         if f in (sympy.true, sympy.false):
