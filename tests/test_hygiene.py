@@ -213,8 +213,10 @@ End.
 """
 
 
-@pytest.mark.parametrize("mask", [0o022, 0o002])
-def test_imported_specs_and_csv_have_the_umask_mode(tmp_path, umask, mask):
+def test_imported_specs_and_csv_have_the_umask_mode(tmp_path, umask):
+    # one umask other than the usual 022 shows the commands follow it (the modes under each
+    # umask: test_write_atomic_gives_the_plain_open_mode, which every writer goes through)
+    mask = 0o002
     umask(mask)
     kyx = tmp_path / "a.kyx"
     kyx.write_text(SMALL_KYX, encoding="utf-8")
