@@ -137,8 +137,9 @@ def falsifies(ob: Obligation, values: Mapping[str, sympy.Expr]) -> bool | None:
     """Does the state falsify the obligation?  Exact: substitute and decide each comparison
     on algebraic numbers with sympy (signs of algebraic numbers are decided by isolating
     intervals refined until they exclude zero, or by an exact zero test).  None: could not
-    decide (never treated as a refutation).  A state with a single irrational value (as
-    ``s = sqrt(2)``, several symbols may share it) is decided in that value's number field:
+    decide (never treated as a refutation).  A state with a single irrational value that is
+    not a sum of square roots (a root of a cubic; several symbols may share it) is decided in
+    that value's number field:
     a comparison's polynomial in it is reduced by its minimal polynomial (zero iff the
     remainder is), instead of a minimal polynomial per comparison."""
     subs = {}
@@ -168,6 +169,8 @@ def _sign_at(subs: dict):
     if len(irrational) != 1:
         return generic
     alpha = irrational.pop()
+    if _independent_square_roots(alpha):
+        return generic          # signs of sums of square roots are cheap (exact_sign)
     gen = sympy.Dummy("alpha")
     try:
         field = sympy.Poly(sympy.minimal_polynomial(alpha, gen), gen)
@@ -202,6 +205,8 @@ class Undecided(Exception):
 def exact_sign(expr: sympy.Expr) -> int:
     if expr.is_Rational:
         return int(sympy.sign(expr))
+    if _independent_square_roots(expr):
+        return _nonzero_sign(expr)
     # exact zero test through the minimal polynomial, then the sign by refinement
     try:
         x = sympy.Dummy("x")
@@ -214,6 +219,31 @@ def exact_sign(expr: sympy.Expr) -> int:
     if sympy.Poly(mp, x).eval(0) == 0:  # pragma: no cover - irreducible of degree > 1
         raise Undecided
     return _nonzero_sign(expr)
+
+
+_SQUAREFREE_MAX = 10 ** 12     # larger radicands: not factored here (minimal polynomial)
+
+
+def _independent_square_roots(expr: sympy.Expr) -> bool:
+    """Is ``expr`` a rational plus rational multiples of square roots of distinct squarefree
+    integers > 1 (``sqrt(2)/2 - 3*sqrt(6)``), not all zero?  Such a sum is not zero (square
+    roots of distinct squarefree integers are linearly independent over Q, Besicovitch 1940),
+    so its sign is that of a precise enough value, with no minimal polynomial."""
+    from sympy.ntheory.factor_ import core
+    radicands = set()
+    for term in sympy.Add.make_args(expr):
+        c, rest = term.as_coeff_Mul()
+        if not c.is_Rational:
+            return False
+        if rest is sympy.S.One:
+            continue
+        if not (rest.is_Pow and rest.exp == sympy.S.Half and rest.base.is_Integer):
+            return False
+        n = int(rest.base)
+        if n <= 1 or n > _SQUAREFREE_MAX or n in radicands or core(n) != n:
+            return False
+        radicands.add(n)
+    return bool(radicands)
 
 
 def _nonzero_sign(expr: sympy.Expr) -> int:

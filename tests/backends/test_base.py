@@ -47,3 +47,16 @@ def test_several_irrational_values_and_inline_constants():
     inline = _ob(sympy.Implies(sympy.Eq(s ** 2, 2), s < sympy.sqrt(2)))
     assert falsifies(inline, {"s": sympy.sqrt(2)}) is True
     assert falsifies(_ob(sympy.Implies(x > 0, x < sympy.pi)), {"x": sympy.sqrt(10)}) is None
+
+
+def test_signs_of_sums_of_square_roots_are_exact():
+    from stationkeep_cli.backends.base import exact_sign
+    r = sympy.sqrt
+    assert exact_sign(r(2) / 2 - 3 * r(6) + sympy.Rational(7, 1)) == 1
+    assert exact_sign(r(2) + r(3) - r(10)) == -1             # 3.146... < 3.162...
+    # a nested radical equal to zero is not taken for a sum of independent square roots
+    assert exact_sign(r(2) + r(3) - r(5 + 2 * r(6))) == 0
+    assert exact_sign(r(8) - 2 * r(2)) == 0
+    # a large radicand is left to the minimal polynomial (not factored here)
+    big = 10 ** 14 + 1
+    assert exact_sign(r(big) - 10 ** 7) == 1
