@@ -49,10 +49,11 @@ def test_a_false_claim_exits_1_with_its_counterexample(tmp_path):
 
 def test_not_proved_is_exit_1_and_names_the_failing_premise(tmp_path):
     # one run for the text report and the JUnit file (a not-proved claim costs its refutation
-    # searches: seconds)
+    # searches: seconds; the search in mode proportional runs to the time limit, unknown, while
+    # every other premise takes well under a second: --timeout 2)
     spec = write(tmp_path, mutate(default_text(), "invariant: d^2 + 2*d*h <= 0", "invariant: d <= 2"))
     out = tmp_path / "report.xml"
-    r = run("check", str(spec), "--junit", str(out), "--timeout", "3", *SPINE)
+    r = run("check", str(spec), "--junit", str(out), "--timeout", "2", *SPINE)
     assert r.exit_code == 1
     assert "NOT PROVED  safety/station_keeping" in r.output
     assert "safety/station_keeping/post fails at" in r.output
