@@ -3,6 +3,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import pytest
+
 # make tests/spectext.py importable from every test module (also in sub-folders)
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -15,6 +17,15 @@ def pytest_configure(config):
     if "SKVERIFY_CACHE_DIR" not in os.environ or not os.environ.get("SKVERIFY_TEST_KEEP_CACHE"):
         os.environ["SKVERIFY_CACHE_DIR"] = tempfile.mkdtemp(prefix="skverify-test-cache-")
 
+
+
+@pytest.fixture(scope="session")
+def default_model():
+    """The default spec's model, one per test process: its reachability obligations are built
+    once (seconds) and kept with it, for every test that only reads them."""
+    from stationkeep_cli.spec.loader import load_spec
+    from stationkeep_cli.spec.model import build_model
+    return build_model(load_spec(None))
 
 
 def mentions_qepcad(item, sources: dict) -> bool:
@@ -40,7 +51,6 @@ def pytest_collection_modifyitems(config, items):
     """The tests that touch QEPCAD B get the ``qepcad`` marker when a run selects by it:
     ``.ci/run`` runs them once more with QEPCAD B hidden (``-m qepcad``), where each must skip
     cleanly or pass without it (issue 11 item 1)."""
-    import pytest
     if "qepcad" not in (config.getoption("markexpr", "") or ""):
         return                      # reading every test's source costs a second: only then
     sources: dict = {}

@@ -50,8 +50,8 @@ def model_of(text, name="m.yaml"):
 
 
 @pytest.fixture(scope="module")
-def default():
-    model = build_model(load_spec())
+def default(default_model):
+    model = default_model                      # tests/conftest.py: its obligations built once
     obs = build_obligations(model)
     results = [Z3.check(ob, 30) for ob in obs]
     return model, obs, results

@@ -139,8 +139,8 @@ def test_non_invariant_coherence_is_not_proved(run_plan):
     assert claims["safety/station_keeping"].verdict is not ClaimVerdict.PROVED
 
 
-def test_only_selects_claims_and_what_they_rest_on():
-    model = build_model(load_spec_text(default_text(), "m.yaml"))
+def test_only_selects_claims_and_what_they_rest_on(default_model):
+    model = default_model             # listing the reachability claims builds their obligations
     assert select(model, ("safety/",)) == ["safety/station_keeping"]
     assert select(model, ("reachability/reach1",)) == ["reachability/reach1"]
     assert select(model, ("nothing",)) == []

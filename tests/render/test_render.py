@@ -10,7 +10,6 @@ from click.testing import CliRunner
 import stationkeep_cli.render as render
 from stationkeep_cli.render.common import is_real_arithmetic
 from stationkeep_cli.cli import cli
-from stationkeep_cli.commands.support import load_model
 from stationkeep_cli.kyx import parse_archive
 from stationkeep_cli.obligations import build_obligations
 
@@ -33,11 +32,10 @@ def default_generated(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def default_obligations():
-    """The default spec's model and obligations, built once for this module (the reachability
-    lemmas take seconds); obligations are frozen, the renderers only read them."""
-    model = load_model(None)
-    return model, build_obligations(model)
+def default_obligations(default_model):
+    """The default spec's model and obligations (the reachability lemmas take seconds: built
+    once, see tests/conftest.py); obligations are frozen, the renderers only read them."""
+    return default_model, build_obligations(default_model)
 
 
 def test_generate_default_writes_a_parsable_archive(default_generated, default_obligations):
