@@ -100,9 +100,8 @@ class ExistenceProof:
 
 @dataclass
 class _Candidate:
-    combo: tuple              # indices of the Darboux polynomials multiplied
-    cofactor: sympy.Expr      # the sum of their cofactors
-    source: str
+    combo: tuple              # indices of the Darboux polynomials multiplied (the cofactor:
+    #                           the sum of theirs, in normal form: _Search.cofactor_nf)
     q: sympy.Expr | None = None          # the product, once needed
     constant: bool | None = None         # constant on S (e.g. d*e = 1): says nothing
     sign: int | None = None   # +1 / -1 once decided on S, 0 when undecided
@@ -157,6 +156,7 @@ class _Search:
         self.sign_checks = 0
         self._gb: dict = {}
         self._nf: dict = {}               # (variable order, expression) -> normal form
+        self._lie: dict = {}              # polynomial -> its Lie derivative
         self._consts = self.consts()
 
     # -- exact helpers -----------------------------------------------------------------------
@@ -190,6 +190,12 @@ class _Search:
                 self._gb[order] = NormalForms(self.ideal, order, "lex")
             self._nf[key] = self._gb[order].normal_form(expr)
         return self._nf[key]
+
+    def lie(self, q) -> sympy.Expr:
+        """The Lie derivative of q (expanded) along the mode's field, kept per q."""
+        if q not in self._lie:
+            self._lie[q] = lie_derivative(q, self.field)
+        return self._lie[q]
 
     def in_bounded(self, expr) -> bool:
         return not (sympy.sympify(expr, strict=True).free_symbols & set(self.unbounded()))
@@ -375,7 +381,7 @@ class _Search:
             q = sympy.expand(q)
             if not q.free_symbols & set(self.state) or q in seen or -q in seen:
                 return
-            if self.nf(lie_derivative(q, self.field) - c * q) != 0:
+            if self.nf(self.lie(q) - c * q) != 0:
                 return
             seen.add(q)
             base.append((q, sympy.expand(c), source))
@@ -388,14 +394,12 @@ class _Search:
             if lhs is None or not lhs.free_symbols & set(self.state) or len(base) >= MAX_BASE:
                 continue
             for q in [lhs] + [f for f, _k in sympy.factor_list(lhs)[1] if f != lhs]:
-                dq = lie_derivative(q, self.field)
+                dq = self.lie(sympy.expand(q))
                 cof, rem = sympy.div(sympy.Poly(dq, *self.state), sympy.Poly(q, *self.state))
                 push(q, cof.as_expr() if rem.is_zero else 0, "atom or variable of S")
         self.base = base
         self.candidates = [
-            _Candidate(combo, sympy.expand(sum((base[i][1] for i in combo), sympy.Integer(0))),
-                       ", ".join(sorted({base[i][2] for i in combo})))
-            for total in range(1, MAX_PRODUCT + 1)
+            _Candidate(combo) for total in range(1, MAX_PRODUCT + 1)
             for combo in itertools.combinations_with_replacement(range(len(base)), total)]
 
     def polynomial(self, cand) -> sympy.Expr:
@@ -480,7 +484,7 @@ class _Search:
         if cand.name is not None:
             return cand.name
         k = 1 + sum(1 for p in self.premises if p.name.startswith(("integral-", "darboux-")))
-        dq = lie_derivative(cand.q, self.field)
+        dq = self.lie(cand.q)
         c = self.cofactor_nf(cand)
         if c == 0:
             cand.name = self.add(f"integral-{k}", sympy.Eq(dq, 0, evaluate=False),
