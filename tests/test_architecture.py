@@ -3,6 +3,7 @@ imports another in a circle, and no private name crosses a module boundary."""
 from __future__ import annotations
 
 import ast
+from functools import lru_cache
 from pathlib import Path
 
 import pytest
@@ -44,11 +45,22 @@ def _modules() -> dict:
 MODULES = _modules()
 
 
-def _imports(name: str, path: Path, is_pkg: bool):
+@lru_cache(maxsize=None)
+def _tree(path: Path) -> ast.Module:
+    """A module's syntax tree, parsed once for all the tests of this file."""
+    return ast.parse(path.read_text(encoding="utf-8"))
+
+
+@lru_cache(maxsize=None)
+def _imports(name: str, path: Path, is_pkg: bool) -> tuple:
     """(imported module, imported names, line) for every import of a package module, at any
     depth (function-level imports count)."""
+    return tuple(_walk_imports(name, path, is_pkg))
+
+
+def _walk_imports(name: str, path: Path, is_pkg: bool):
     package = name if is_pkg else name.rsplit(".", 1)[0]
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    for node in ast.walk(_tree(path)):
         if isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package.split(".")[:len(package.split(".")) - node.level + 1]
@@ -143,7 +155,7 @@ def test_a_long_module_says_why_it_is_one_piece():
     for name, (path, _) in MODULES.items():
         text = path.read_text(encoding="utf-8")
         if text.count("\n") > 600:
-            doc = ast.get_docstring(ast.parse(text)) or ""
+            doc = ast.get_docstring(_tree(path)) or ""
             if "One piece" not in doc:
                 long.append(str(path.relative_to(PKG_DIR.parent)))
     assert not long, "modules over 600 lines without a reason at their top: " + ", ".join(long)
@@ -154,7 +166,7 @@ def test_no_function_is_over_80_lines():
     80 is where this test draws the line)."""
     long = []
     for name, (path, _) in MODULES.items():
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        for node in ast.walk(_tree(path)):
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 n = node.end_lineno - node.lineno + 1
                 if n > 80:
