@@ -12,6 +12,8 @@ specs, and decide them locally.
   that are a loop of one ODE and its jumps as a spec with ``transitions:``.
 - :mod:`.check`: the verdict of an entry (proved / false / not proved / unknown / unsupported /
   error) as a plan of tasks; :func:`~.check.check_archive`.
+- :mod:`.entry_cache`: verdicts kept for a rerun (by the entry's text, and by its problem
+  whatever its name), salted by skverify's code and the options.
 - :mod:`.runner`: worker processes with hard per-task time limits that interleave many plans.
 - :mod:`.tasks`: what the workers run (backend checks, the invariance search of a mode,
   short-run refutation, counterexample runs).

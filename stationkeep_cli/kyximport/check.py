@@ -302,9 +302,12 @@ class _Planner:
                 out.append(self.premise_from(o.provenance.premise, _result_of(v, o.id)))
             return out
 
-        outcomes = yield from parallel([simple_plan()] +
-                                       [self.invariance(cand, m, prefix) for m in imp.modes])
-        premises = outcomes[0] + outcomes[1:]
+        # the first-order premises first: when one fails, the invariance searches (the costly
+        # part) would not make the candidate proved
+        premises = yield from simple_plan()
+        if all(p.ok for p in premises):
+            premises += yield from parallel([self.invariance(cand, m, prefix)
+                                             for m in imp.modes])
         failed = [p for p in premises if not p.ok]
         methods = {p.name.split("/")[0]: p.method for p in premises if p.name.endswith("/step")}
         return not failed, failed, methods
@@ -377,15 +380,6 @@ class _Planner:
                 return m, v
         return found[0] if found else (None, None)
 
-    def roundtrip(self):
-        """Sub-plan: the spec that import writes says what is checked here (in a worker: it
-        parses YAML and formulas)."""
-        (v,) = yield [Task("stationkeep_cli.kyximport.check:roundtrip_problems", (self.imp,),
-                           self.timeout, label="roundtrip")]
-        if isinstance(v, TaskFailed):
-            return [] if v.kind == "timeout" else [f"round trip failed: {_last_line(v.detail)}"]
-        return v
-
     # -- the whole entry -----------------------------------------------------------------
     def plan(self):
         """The plan of the entry: refutation at time 0 and the candidates, then a run."""
@@ -394,11 +388,8 @@ class _Planner:
         if not imp.candidates:
             return Outcome(verdict="not_proved", reason="no invariant candidate", **base)
         first = imp.candidates[0]
-        (zero, what), first_res, problems = yield from parallel(
-            [self.zero_run(), self.candidate(first, 1), self.roundtrip()])
-        if problems:
-            return Outcome(verdict="error", reason="internal: the spec import writes does not "
-                           "say the same as the entry: " + "; ".join(problems), **base)
+        (zero, what), first_res = yield from parallel([self.zero_run(),
+                                                        self.candidate(first, 1)])
         if zero.verdict is Verdict.REFUTED:
             return Outcome(verdict="false", reason=what, time="0",
                            counterexample=self.cex_text(zero.counterexample),

@@ -21,6 +21,8 @@ __all__ = ["check", "refute_run", "lzz_available", "violating_run", "invariance"
 
 _BACKENDS: dict = {}
 _DECIDERS: dict = {}
+_DECIDED: dict = {}       # (backend, timeout, closed formula) -> Result, proved or refuted
+MEMO_MAX = 20000
 SOLVERS = ("z3", "cvc5", "qepcad")     # backend names reported (not the decider's own steps)
 
 
@@ -60,10 +62,58 @@ def _discharge_all(obs: list, backend: str, timeout: float) -> list:
 
 
 def _discharge(ob: Obligation, backend: str, timeout: float) -> Result:
+    """One obligation, decided by ``backend``; in this worker a formula decided before (proved
+    or refuted: never unknown) is answered again from memory, and a formula that is true by
+    exact simplification (``backends.decide.simplify``: e.g. ``true``, ``0 <= 0``,
+    ``x > 0 & y > 0 -> x > 0``) is proved without a backend."""
     if backend == "auto":
         return _decider(timeout).decide([ob])[0]
+    from dataclasses import replace
+
     from ..backends.discharge import combine
-    return combine(ob, [b.check(ob, timeout) for b in _backends(backend)])
+    key = (backend, timeout, ob.closed_formula)
+    known = _DECIDED.get(key)
+    if known is not None:
+        return replace(known, obligation_id=ob.id, seconds=0.0, cached=True)
+    r = _exactly_true(ob)
+    if r is None:
+        r = combine(ob, [b.check(ob, timeout) for b in _backends(backend)])
+    if r.verdict in (Verdict.PROVED, Verdict.REFUTED):
+        if len(_DECIDED) >= MEMO_MAX:
+            _DECIDED.clear()
+        _DECIDED[key] = r
+    return r
+
+
+def _exactly_true(ob: Obligation) -> Result | None:
+    """PROVED when the closed formula is true by its form alone (``trivially_true``)."""
+    if trivially_true(ob.closed_formula):
+        return Result(ob.id, "exact", Verdict.PROVED, None, "true by its form (exactly)")
+    return None
+
+
+def _conjuncts(f) -> tuple:
+    return f.args if isinstance(f, sympy.And) else (f,)
+
+
+def trivially_true(f, hyps: frozenset = frozenset()) -> bool:
+    """Is ``f`` true by its form alone: ``true``, a comparison of rational numbers that holds,
+    a conclusion among its hypotheses (``x > 0 & y > 0 -> x > 0``), or a conjunction or
+    implication of such?  Never guesses: False means only "not seen at once"."""
+    if f is sympy.true or f in hyps:
+        return True
+    if isinstance(f, sympy.And):
+        return all(trivially_true(a, hyps) for a in f.args)
+    if isinstance(f, sympy.Implies):
+        h, c = f.args
+        return trivially_true(c, hyps | frozenset(_conjuncts(h)))
+    if isinstance(f, sympy.core.relational.Relational) and not f.free_symbols:
+        d = f.lhs - f.rhs
+        if not d.is_Rational:
+            return False
+        return {"==": d == 0, "!=": d != 0, "<": d < 0, "<=": d <= 0, ">": d > 0,
+                ">=": d >= 0}[f.rel_op]
+    return False
 
 
 def check(ob: Obligation, backend: str, timeout: float) -> Result:

@@ -322,7 +322,9 @@ class _Search:
         while len(proved) < n:
             passes += 1
             before = len(proved)
-            for rules in (("dW", "dI"), ("dbx", "barrier")):
+            # one rule per batch: a conjunct proved by a rule is not tried by the next one, and
+            # the next sees it cut into the domain
+            for rules in (("dW",), ("dI",), ("dbx",), ("barrier",)):
                 rules = [r for r in rules if r in allowed]
                 todo = [(k, r, made) for k in range(n) if k not in proved for r in rules
                         if (made := self.cheap(r, k, proved, passes)) is not None]
