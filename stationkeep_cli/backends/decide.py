@@ -357,16 +357,6 @@ def _term_expr(terms, syms):
                        sympy.Mul(*[s ** k for s, k in zip(syms, m) if k]) for c, m in terms])
 
 
-def _isqrt_fraction(q: Fraction):
-    import math
-    if q < 0:
-        return None
-    rn, rd = math.isqrt(q.numerator), math.isqrt(q.denominator)
-    if rn * rn != q.numerator or rd * rd != q.denominator:
-        return None
-    return Fraction(rn, rd)
-
-
 def _exact(v):
     return sympy.Rational(v.numerator, v.denominator) if isinstance(v, Fraction) else v
 
@@ -377,52 +367,89 @@ def _on_equations(pt, syms, solvers, rng, roots=None, exact=True):
     root, the rest is solved in floating point unless ``exact`` (sympy, exact); ``roots`` fixes
     the choices of the square roots' signs (to redo a point exactly)."""
     vals = list(pt)
-    irrational = False
-    floating = False
-    chosen = []
+    irrational = floating = False
+    chosen: list = []
     roots = list(roots) if roots is not None else None
-
-    def sign(v):
-        if isinstance(v, (Fraction, float)):
-            return (v > 0) - (v < 0)
-        return exact_sign(v)
-    for i, compiled, exprs in solvers:
-        if not irrational:
-            point = _scaled(vals)
-            c = [t.value(point) for t in compiled]
-        elif floating:
-            c = [_peval(t.floats, vals) for t in compiled]
-        else:
-            subs = {s: _exact(v) for s, v in zip(syms, vals)}
-            c = [sympy.expand(e.xreplace(subs)) for e in exprs]
-        try:
-            if len(c) == 2 or sign(c[2]) == 0:
-                c0, c1 = c[0], c[1]
-                if sign(c1) == 0:
+    try:
+        for i, compiled, exprs in solvers:
+            if not irrational:
+                step = _rational_step(compiled, vals, roots, rng, chosen)
+                if step is None:
                     return None
-                vals[i] = -c0 / c1
+                if not isinstance(step, tuple):
+                    vals[i] = step
+                    continue
+                root, c0, c1, c2, disc = step           # an irrational square root
+                if not exact:
+                    irrational = floating = True
+                    vals = [float(v) for v in vals]
+                    vals[i] = (-c1 + root * disc ** 0.5) / (2 * c2)
+                else:
+                    irrational = True
+                    vals[i] = sympy.expand((-_exact(c1) + root * sympy.sqrt(_exact(disc)))
+                                           / (2 * _exact(c2)))
                 continue
-            c0, c1, c2 = c
-            disc = c1 * c1 - 4 * c2 * c0
-            if sign(disc) < 0:
-                return None
-            root = roots.pop(0) if roots else (1 if rng.random() < 0.5 else -1)
-            chosen.append(root)
-            r = _isqrt_fraction(disc) if isinstance(disc, Fraction) else None
-            if r is not None:
-                vals[i] = (-c1 + root * r) / (2 * c2)
-            elif floating or (not exact and not irrational):
-                irrational = floating = True
-                vals = [float(v) for v in vals]
-                c0, c1, c2, disc = (float(v) for v in (c0, c1, c2, disc))
-                vals[i] = (-c1 + root * disc ** 0.5) / (2 * c2)
+            if floating:
+                c = [_peval(t.floats, vals) for t in compiled]
             else:
-                irrational = True
-                c0, c1, c2, disc = (_exact(v) for v in (c0, c1, c2, disc))
-                vals[i] = sympy.expand((-c1 + root * sympy.sqrt(disc)) / (2 * c2))
-        except (Undecided, ZeroDivisionError, OverflowError, TypeError):
-            return None
+                subs = {s: _exact(v) for s, v in zip(syms, vals)}
+                c = [sympy.expand(e.xreplace(subs)) for e in exprs]
+            value = _irrational_step(c, roots, rng, chosen, floating)
+            if value is None:
+                return None
+            vals[i] = value
+    except (Undecided, ZeroDivisionError, OverflowError, TypeError):
+        return None
     return vals, irrational, chosen
+
+
+def _root_sign(roots, rng, chosen: list) -> int:
+    root = roots.pop(0) if roots else (1 if rng.random() < 0.5 else -1)
+    chosen.append(root)
+    return root
+
+
+def _rational_step(compiled, vals, roots, rng, chosen: list):
+    """One equation's variable at a rational point, in integers (coefficient k is
+    ``N_k / D_k``, ``D_k > 0``): its value (a Fraction), None (no real solution), or, for an
+    irrational square root, (sign chosen, c0, c1, c2, discriminant) as Fractions."""
+    point = _scaled(vals)
+    num = [t.numerator(point) for t in compiled]
+    den = [t.scale * point[1] ** t.degree for t in compiled]
+    if len(num) == 2 or num[2] == 0:
+        if num[1] == 0:
+            return None
+        return Fraction(-num[0] * den[1], den[0] * num[1])
+    (n0, n1, n2), (d0, d1, d2) = num, den
+    top = n1 * n1 * d2 * d0 - 4 * n2 * n0 * d1 * d1      # discriminant = top / bottom
+    bottom = d1 * d1 * d2 * d0
+    if top < 0:
+        return None
+    root = _root_sign(roots, rng, chosen)
+    square = math.isqrt(top * bottom)                # top/bottom is a square iff top*bottom is
+    if square * square == top * bottom:
+        # (-c1 + root * square / bottom) / (2 c2)
+        return Fraction((-n1 * bottom + root * square * d1) * d2, d1 * bottom * 2 * n2)
+    return (root, Fraction(n0, d0), Fraction(n1, d1), Fraction(n2, d2), Fraction(top, bottom))
+
+
+def _irrational_step(c: list, roots, rng, chosen: list, floating: bool):
+    """One equation's variable from its coefficients at a point with a square root already:
+    floats (``floating``) or sympy numbers (exact); None when there is no real solution."""
+    def sign(v):
+        return (v > 0) - (v < 0) if floating else exact_sign(v)
+    if len(c) == 2 or sign(c[2]) == 0:
+        if sign(c[1]) == 0:
+            return None
+        return -c[0] / c[1]
+    c0, c1, c2 = c
+    disc = c1 * c1 - 4 * c2 * c0
+    if sign(disc) < 0:
+        return None
+    root = _root_sign(roots, rng, chosen)
+    if floating:
+        return (-c1 + root * disc ** 0.5) / (2 * c2)
+    return sympy.expand((-c1 + root * sympy.sqrt(disc)) / (2 * c2))
 
 
 def _sampling_tests(f, syms: list, nnf) -> tuple:
@@ -925,6 +952,13 @@ def _sample_parts(task: _Task, keyed: list, start: int, stop: int):
     return None
 
 
+def _racers(p, choice: str, names: list) -> list:
+    """The backends that race on part ``p``: QEPCAD B only where it suits (``auto``)."""
+    if choice != "auto":
+        return names
+    return [n for n in names if n != "qepcad" or qepcad_suits(p)] or names[:1]
+
+
 def _race_parts(task: _Task, keyed: list, part_results: list):
     """The race, part by part: a refuting answer, or None with each part's result appended
     to ``part_results`` (stopping at the deadline)."""
@@ -932,21 +966,17 @@ def _race_parts(task: _Task, keyed: list, part_results: list):
     ob, choice, names = task.ob, task.choice, task.names
     for p, key, order in keyed:
         pob = _part_ob(ob.id, p, ob.kind)
-        if choice == "auto":
-            racers = [n for n in names if n != "qepcad" or qepcad_suits(p)] or names[:1]
-        else:
-            racers = names
         if time.monotonic() >= task.deadline:
-            part_results.append(Result(ob.id, "+".join(racers), Verdict.UNKNOWN, None,
-                                       "time limit"))
+            part_results.append(Result(ob.id, "+".join(_racers(p, choice, names)),
+                                       Verdict.UNKNOWN, None, "time limit"))
             break
-        results = _head_start(pob, racers, choice, task.deadline)
+        results = _head_start(pob, names, choice, task.deadline)   # z3 is never left out
         if results is None or results[0].verdict is Verdict.UNKNOWN:
             answer = _sample_parts(task, [(p, key, order)], FIRST_POINTS, MAX_POINTS)
             if answer is not None:
                 return answer
         if results is None:
-            results = _race(pob, racers, choice == "all", task.deadline)
+            results = _race(pob, _racers(p, choice, names), choice == "all", task.deadline)
         r = combine(pob, results)
         if r.verdict is Verdict.REFUTED:
             full = _fill(ob, dict(r.counterexample or {}))
