@@ -122,6 +122,7 @@ def test_duplicate_obligation_ids_are_an_error_not_an_assert(monkeypatch):
         O.build_obligations(model, only)
 
 
+@pytest.mark.slow   # a fresh interpreter (seconds); the test above fails too on an `assert`
 def test_duplicate_ids_are_caught_under_python_O():
     code = ("import stationkeep_cli.obligations as O\n"
             "from stationkeep_cli.spec.model import build_model\n"
