@@ -379,15 +379,16 @@ def _on_equations(pt, syms, solvers, rng, roots=None, exact=True):
                 if not isinstance(step, tuple):
                     vals[i] = step
                     continue
-                root, c0, c1, c2, disc = step           # an irrational square root
+                root, c1, c2, disc = step               # an irrational square root
                 if not exact:
                     irrational = floating = True
                     vals = [float(v) for v in vals]
-                    vals[i] = (-c1 + root * disc ** 0.5) / (2 * c2)
+                    vals[i] = (-c1[0] / c1[1] + root * (disc[0] / disc[1]) ** 0.5) / (
+                        2 * c2[0] / c2[1])
                 else:
                     irrational = True
-                    vals[i] = sympy.expand((-_exact(c1) + root * sympy.sqrt(_exact(disc)))
-                                           / (2 * _exact(c2)))
+                    c1, c2, disc = (sympy.Rational(*q) for q in (c1, c2, disc))
+                    vals[i] = sympy.expand((-c1 + root * sympy.sqrt(disc)) / (2 * c2))
                 continue
             if floating:
                 c = [_peval(t.floats, vals) for t in compiled]
@@ -412,7 +413,7 @@ def _root_sign(roots, rng, chosen: list) -> int:
 def _rational_step(compiled, vals, roots, rng, chosen: list):
     """One equation's variable at a rational point, in integers (coefficient k is
     ``N_k / D_k``, ``D_k > 0``): its value (a Fraction), None (no real solution), or, for an
-    irrational square root, (sign chosen, c0, c1, c2, discriminant) as Fractions."""
+    irrational square root, (sign chosen, c1, c2, discriminant), each as (N, D)."""
     point = _scaled(vals)
     num = [t.numerator(point) for t in compiled]
     den = [t.scale * point[1] ** t.degree for t in compiled]
@@ -430,7 +431,7 @@ def _rational_step(compiled, vals, roots, rng, chosen: list):
     if square * square == top * bottom:
         # (-c1 + root * square / bottom) / (2 c2)
         return Fraction((-n1 * bottom + root * square * d1) * d2, d1 * bottom * 2 * n2)
-    return (root, Fraction(n0, d0), Fraction(n1, d1), Fraction(n2, d2), Fraction(top, bottom))
+    return root, (n1, d1), (n2, d2), (top, bottom)
 
 
 def _irrational_step(c: list, roots, rng, chosen: list, floating: bool):
