@@ -9,14 +9,15 @@ from stationkeep_cli.obligations.reach import obligations_built
 from stationkeep_cli.prove.spec_claims import claim_ids
 
 
-def test_an_interrupted_run_lists_reachability_claims_only_once_they_are_built():
-    model = load_model(None)
+def test_an_interrupted_run_lists_reachability_claims_only_once_they_are_built(default_model):
+    model = load_model(None)                  # a fresh model: nothing built yet
     assert not obligations_built(model)
     early = _listable(model, ())
     assert early and not any(c.startswith("reachability") for c in early)
     assert set(early) == set(claim_ids(model, reachability=False))
     assert _listable(model, ("safety/",)) == tuple(c for c in early if c.startswith("safety/"))
     assert _listable(model, ("reachability",)) == ("-",)
-    claim_ids(model)                          # builds them
-    assert obligations_built(model)
-    assert _listable(model, ()) == ()
+    # the default model of this test process (tests/conftest.py): built once, here or before
+    claim_ids(default_model)
+    assert obligations_built(default_model)
+    assert _listable(default_model, ()) == ()
