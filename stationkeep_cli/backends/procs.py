@@ -27,7 +27,7 @@ import signal
 import time
 
 __all__ = ["become_subreaper", "descendants", "kill_tree", "kill_descendants", "Child",
-           "contained_call", "reap"]
+           "contained_call", "await_child", "reap"]
 
 PR_SET_CHILD_SUBREAPER = 36
 
@@ -223,7 +223,12 @@ class Child:
 def contained_call(fn, args: tuple, timeout_s: float):
     """("ok", value) | ("timeout",) | ("exc", message): ``fn(*args)`` in a contained child that is
     killed (with everything it started) at ``timeout_s`` or when the answer is in."""
-    child = Child(fn, *args)
+    return await_child(Child(fn, *args), timeout_s)
+
+
+def await_child(child: Child, timeout_s: float):
+    """contained_call's answer from a child started earlier (it worked meanwhile): waits at
+    most ``timeout_s``, then kills the child's tree (also on KeyboardInterrupt)."""
     deadline = time.monotonic() + timeout_s
     try:
         while not child.done:

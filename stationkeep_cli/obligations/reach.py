@@ -401,6 +401,7 @@ class ReachabilityBuilder:
         self.uses_angles = any(self.T.mentions(f) for f in self._all_formulas())
         self.flows: dict = {}
         self.darboux: dict = {}
+        self.children: dict = {}      # mode name -> the child running its Darboux search
         self.summaries: dict = {}
 
     def _all_formulas(self):
@@ -640,10 +641,24 @@ class ReachabilityBuilder:
     def darboux_pairs(self, mode: Mode) -> list:
         """(polynomial, cofactor) of the mode's Darboux polynomials up to degree 2 modulo the
         coherence equations, with rational coefficients (candidates only: each one used is
-        re-checked exactly and becomes an obligation)."""
+        re-checked exactly and becomes an obligation).  From the child started for the mode
+        (start_darboux), else computed here: the same function of the same arguments."""
         if mode.name in self.darboux:
             return self.darboux[mode.name]
-        from ..maths.darboux import coherence_equalities, darboux_polynomials
+        from ..backends.procs import await_child
+        args = self._darboux_args(mode)
+        out = []
+        if args is not None:
+            child = self.children.pop(mode.name, None)
+            got = await_child(child, DARBOUX_SECONDS + 5.0) if child is not None else None
+            out = got[1] if got is not None and got[0] == "ok" else _darboux_candidates(*args)
+        self.darboux[mode.name] = out
+        return out
+
+    def _darboux_args(self, mode: Mode):
+        """(field, state, constants, equations) of the mode's Darboux search, None when no
+        variable needs one."""
+        from ..maths.darboux import coherence_equalities
         # the variables some right-hand side or coherence equation uses, closed under the
         # dynamics (a variable no one depends on, such as phi, is bounded by its own
         # right-hand side once the others are)
@@ -658,22 +673,25 @@ class ReachabilityBuilder:
                     todo.append(y)
         state = tuple(x for x in self.model.state if x in state)
         eqs = tuple(q for q in eqs if q.free_symbols <= set(state))
-        out = []
-        if not state:
-            self.darboux[mode.name] = out
-            return out
-        try:
-            result = darboux_polynomials(mode.field, state, 2, constants=self.model.constants,
-                                         modulo=eqs, time_limit=DARBOUX_SECONDS, space_bases=False)
-        except (ValueError, ArithmeticError, RuntimeError, NotImplementedError,
-                sympy.PolynomialError):
-            result = None
-        for item in (result.polynomials if result is not None else ()):
-            polys = [sympy.Poly(e, *state) for e in (item.polynomial, item.cofactor)]
-            if all(c.is_Rational for P in polys for c in P.coeffs()):
-                out.append((item.polynomial, item.cofactor))
-        self.darboux[mode.name] = out
-        return out
+        return (mode.field, state, self.model.constants, eqs) if state else None
+
+    def start_darboux(self):
+        """Start the Darboux search of every lemma's mode in a contained child process
+        (backends/procs): it runs beside the builder, which takes the answer when the
+        existence search asks for it (darboux_pairs), or kills it (stop_darboux)."""
+        from ..backends.procs import Child
+        for lem in self.R.lemmas.values():
+            name = lem.mode.name
+            if name in self.children or name in self.darboux:
+                continue
+            args = self._darboux_args(lem.mode)
+            if args is not None:
+                self.children[name] = Child(_darboux_candidates, *args)
+
+    def stop_darboux(self):
+        for child in self.children.values():
+            child.kill()
+        self.children.clear()
 
     def existence_proof(self, mode: Mode, S):
         from .existence import find_existence_proof
@@ -808,6 +826,24 @@ class ReachabilityBuilder:
                 premise="theorem", line=R.line, kind="theorem",
                 notes=("Theorem 2 holds when this and every reachability/<lemma>/*, coherence/* "
                        "and abstraction/* obligation is proved",))
+
+
+def _darboux_candidates(field, state, constants, eqs) -> list:
+    """(polynomial, cofactor) pairs with rational coefficients of the Darboux polynomials of
+    ``field`` on ``state`` up to degree 2 modulo ``eqs`` ([] when the search fails)."""
+    from ..maths.darboux import darboux_polynomials
+    try:
+        result = darboux_polynomials(field, state, 2, constants=constants, modulo=eqs,
+                                     time_limit=DARBOUX_SECONDS, space_bases=False)
+    except (ValueError, ArithmeticError, RuntimeError, NotImplementedError,
+            sympy.PolynomialError):
+        return []
+    out = []
+    for item in result.polynomials:
+        polys = [sympy.Poly(e, *state) for e in (item.polynomial, item.cofactor)]
+        if all(c.is_Rational for P in polys for c in P.coeffs()):
+            out.append((item.polynomial, item.cofactor))
+    return out
 
 
 def _is_path(R: Reachability) -> bool:
@@ -953,8 +989,12 @@ def reachability_obligations(model: HybridModel) -> list[Obligation]:
     if R is None:
         return []
     b = ReachabilityBuilder(model, R)
-    for lem in R.lemmas.values():
-        b.lemma(lem)
+    b.start_darboux()
+    try:
+        for lem in R.lemmas.values():
+            b.lemma(lem)
+    finally:
+        b.stop_darboux()
     glue = b.chain()
     b.special()
     b.theorem(glue)

@@ -638,3 +638,27 @@ def test_lzz_notes_do_not_depend_on_the_hash_seed():
                            env={**os.environ, "PYTHONHASHSEED": seed}).stdout
             for seed in ("1", "7")]
     assert "ideal-chain" in outs[0] and outs[0] == outs[1]
+
+
+@pytest.mark.slow
+def test_darboux_children_answer_as_the_builder_does_and_are_gone(monkeypatch):
+    """The Darboux searches run in contained children beside the builder (start_darboux): the
+    obligations are those of the searches run in the builder itself, and no child is left."""
+    import os
+
+    from stationkeep_cli.backends.procs import descendants
+    from stationkeep_cli.obligations.reach import ReachabilityBuilder, reachability_obligations
+    started = []
+    real = ReachabilityBuilder.start_darboux
+
+    def spy(self):
+        real(self)
+        started.extend(self.children)
+    monkeypatch.setattr(ReachabilityBuilder, "start_darboux", spy)
+    beside = reachability_obligations(build_model(load_spec()))
+    assert sorted(set(started)) == ["proportional", "turn"] and not descendants(os.getpid())
+    monkeypatch.setattr(ReachabilityBuilder, "start_darboux", lambda self: None)
+    here = reachability_obligations(build_model(load_spec()))
+    assert [(o.id, sympy.srepr(o.formula)) for o in beside] == \
+        [(o.id, sympy.srepr(o.formula)) for o in here]
+    assert any("/existence/" in o.id for o in here)
