@@ -786,15 +786,30 @@ _builder: Optional[_AstBuilder] = None
 _lark: Optional[Lark] = None
 
 
+def _grammar_cache():
+    """Where lark keeps its analysis of the grammar (0.3 s to build, 0.03 s to load): a file in
+    the user's cache directory (lark checks it against a hash of the grammar and its options,
+    and rebuilds it when they differ); False when that directory cannot be made."""
+    from ..resources import cache_directory
+    folder = cache_directory() / "lark"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    return str(folder / "kyx-grammar.cache")
+
+
 def _get() -> tuple:
-    """The lark parser (built once, ~0.5 s) and the builder its callbacks write to."""
+    """The lark parser (built once per process, ~0.3 s, or loaded from lark's cache in
+    0.03 s) and the builder its callbacks write to."""
     global _lark, _builder
     with _lock:
         if _lark is None:
             grammar = resources.files(__package__).joinpath("grammar.lark").read_text(encoding="utf-8")
             builder = _AstBuilder()
             lark = Lark(grammar, parser="lalr", lexer="contextual", start=_STARTS,
-                        transformer=_BuilderProxy(builder), maybe_placeholders=False)
+                        transformer=_BuilderProxy(builder), maybe_placeholders=False,
+                        cache=_grammar_cache())
             _builder = builder
             _lark = lark
         return _lark, _builder

@@ -319,6 +319,7 @@ class _Search:
         allowed = self.allowed()
         proved: dict = {}                  # k -> (Step, [Attempt]), in proof (cut) order
         passes = 0
+        tried: dict = {}                   # (k, rule) -> the cuts it was tried with
         while len(proved) < n:
             passes += 1
             before = len(proved)
@@ -327,7 +328,8 @@ class _Search:
             for rules in (("dW",), ("dI",), ("dbx",), ("barrier",)):
                 rules = [r for r in rules if r in allowed]
                 todo = [(k, r, made) for k in range(n) if k not in proved for r in rules
-                        if (made := self.cheap(r, k, proved, passes)) is not None]
+                        if self.first_try(tried, k, r, proved)
+                        and (made := self.cheap(r, k, proved, passes)) is not None]
                 if not todo:
                     continue
                 results = yield [o for _, _, (o, _) in todo]
@@ -344,7 +346,7 @@ class _Search:
                 break
             todo = []
             for k in range(n):
-                if k in proved:
+                if k in proved or not self.first_try(tried, k, "lzz", proved):
                     continue
                 obs, reason = self.lzz(self.parts[k], self.domain_before(proved),
                                        self.where(k, passes))
@@ -381,6 +383,16 @@ class _Search:
         bad = next(a for a in atts if a.result.verdict is not Verdict.PROVED)
         self.failures.append(("lzz", bad, ""))
         return self.failure(unknown=bad.result.verdict is not Verdict.REFUTED)
+
+    @staticmethod
+    def first_try(tried: dict, k: int, rule: str, proved: dict) -> bool:
+        """Is conjunct k not yet tried by ``rule`` with these cuts in the domain?  (The same
+        premise again would fail again.)  Records the try."""
+        cuts = tuple(proved)
+        if tried.get((k, rule)) == cuts:
+            return False
+        tried[(k, rule)] = cuts
+        return True
 
     def where(self, k: int, passes: int) -> str | None:
         """The id segment of conjunct k in pass ``passes`` (None for a single conjunct)."""
