@@ -503,13 +503,14 @@ _SEED = 20261217
 
 def sample_counterexample(ob: Obligation, *, nnf=None, budget_s: float | None = None,
                           max_points: int = 300, start: int = 0, stop: int | None = None,
-                          irrational_points: int = 2):
+                          irrational_points: int = 2, names: frozenset | None = None):
     """A state that falsifies ``ob`` exactly (re-checked with ``falsifies``), found
     by exact evaluation at sampled points, or None.  ``nnf``: a formula that implies the
     obligation's closed formula, already simplified (one part of it): the points are sought
     where it is false.  The points are a fixed sequence of ``max_points`` (``_sample_points``,
     seeded): those from ``start`` to ``stop`` are evaluated, so that a decision can try the
-    first few, then a backend, then the rest.  ``budget_s``: a bound on the wall time too."""
+    first few, then a backend, then the rest.  ``budget_s``: a bound on the wall time too.
+    ``names``: the names of the obligation's free symbols, when the caller knows them."""
     f = ob.closed_formula if nnf is None else nnf
     syms = sorted(f.free_symbols, key=lambda s: s.name)
     if not syms:
@@ -518,7 +519,7 @@ def sample_counterexample(ob: Obligation, *, nnf=None, budget_s: float | None = 
         test, maybe, solvers = _sampling_tests(f, syms, nnf)
     except _NotRational:
         return None
-    whole = {s.name for s in ob.closed_formula.free_symbols}
+    whole = names if names is not None else {s.name for s in ob.closed_formula.free_symbols}
     stop = max_points if stop is None else min(stop, max_points)
     end = None if budget_s is None else time.monotonic() + budget_s
     seen: set = set()
@@ -830,8 +831,15 @@ class _Task:
         self.choice, self.names = cfg["choice"], cfg["names"]
         self.cache = _Cache(Path(cfg["cache_dir"]) if cfg["cache_dir"] else None)
         self.info = {"parts": 0, "cached_parts": 0, "sampled": False}
+        self._names: frozenset | None = None
         self.rkey = (raw_key(ob.closed_formula, self.choice, self.names)
                      if self.cache.dir is not None else None)
+
+    def symbol_names(self) -> frozenset:
+        """The names of the obligation's free symbols (computed once)."""
+        if self._names is None:
+            self._names = frozenset(s.name for s in self.ob.closed_formula.free_symbols)
+        return self._names
 
     def done(self, verdict, backend, cex, reason, details=(), cached=False, store=True):
         """The answer (Result, info); a proof or refutation is kept under the raw key."""
@@ -944,7 +952,7 @@ def _sample_parts(task: _Task, keyed: list, start: int, stop: int):
         if left <= 0:
             return None
         cex = sample_counterexample(task.ob, nnf=p, budget_s=left, max_points=MAX_POINTS,
-                                    start=start, stop=stop)
+                                    start=start, stop=stop, names=task.symbol_names())
         if cex is not None:
             task.info["sampled"] = True
             if key:

@@ -64,15 +64,30 @@ def split(f) -> list:
 
 
 def _leading_sign(p) -> int:
-    """The sign of the rational coefficient of p's term whose monomial prints first: the same
-    term in ``p`` and ``-p`` (so ``p ~ 0`` and ``-p ~' 0`` get one form), in every run."""
+    """The sign of the rational coefficient of p's term whose monomial comes first
+    (``_monomial_key``): the same term in ``p`` and ``-p`` (so ``p ~ 0`` and ``-p ~' 0`` get
+    one form), in every run."""
     best, sign = None, 1
     for t in sympy.Add.make_args(p):
         c, m = t.as_coeff_Mul()
-        key = str(m)
+        key = _monomial_key(m)
         if best is None or key < best:
             best, sign = key, (1 if c >= 0 else -1)
     return sign
+
+
+def _monomial_key(m) -> tuple:
+    """A key of a monomial that depends on its symbols' names and exponents only: its
+    (name, exponent) pairs, sorted (str(m) for another shape)."""
+    out = []
+    for factor in sympy.Mul.make_args(m):
+        base, k = factor.as_base_exp()
+        if factor is sympy.S.One:
+            continue
+        if not isinstance(base, sympy.Symbol) or not k.is_Integer:
+            return (("~" + str(m), 0),)
+        out.append((base.name, int(k)))
+    return tuple(sorted(out))
 
 
 def _lattice(cls, args: tuple):
