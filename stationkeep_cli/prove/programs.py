@@ -286,6 +286,11 @@ class Refutation:
 
 # --------------------------------------------------------------------------- the state
 
+# ODE -> (t, {x: x(t)}) or None: the polynomial closed forms found (prover and refuter share
+# them: sympy's ODE solving is the costly part of a box-fragment plan)
+_SOLUTIONS: dict = {}
+
+
 @dataclass(frozen=True)
 class _State:
     values: tuple = ()        # ((var, term), ...)
@@ -340,7 +345,7 @@ class _Prover:
         self.counter = itertools.count(1)
         self.asked = 0
         self.unknowns = 0
-        self.solutions: dict = {}
+        self.solutions: dict = _SOLUTIONS     # shared: a closed form depends on the ODE only
         self.fresh_symbols: set = set()
         self.run_questions = 0
 
@@ -516,6 +521,8 @@ class _Prover:
             if sol is not None and not all(sympy.expand(sol[x]).is_polynomial(t, *gens)
                                            for x in xs):
                 sol = None
+            if len(self.solutions) >= 512:
+                self.solutions.clear()
             self.solutions[node] = None if sol is None else (t, {x: sol[x] for x in xs})
         return self.solutions[node]
 
