@@ -38,7 +38,8 @@ worker and re-raises at once.  Inside a worker, for one obligation:
 **Cache**: a persistent store of PROVED and REFUTED answers (never UNKNOWN) under
 ``cache_dir``, else ``$SKVERIFY_CACHE_DIR``, else ``$XDG_CACHE_HOME/skverify`` (default
 ``~/.cache/skverify``).  The key is the canonical form of the (simplified) part -- atoms
-``p ~ 0`` in one sign (``p``'s first term positive), symbols renamed ``v0, v1, ...`` in an order that does not
+``p ~ 0`` in one sign (``p``'s first term positive), symbols renamed ``v0, v1, ...`` in an
+order that does not
 depend on their names (a degree signature, ties by first occurrence in sympy's canonical
 printing) -- plus the backend choice and the backends' versions.  A refutation is stored with its
 counterexample (exact: rationals, or a real root of an integer polynomial by index), which is
@@ -46,7 +47,8 @@ mapped back to the obligation's own names and re-checked exactly on load; an ent
 load or to re-check, or a damaged file (each record carries its key and a checksum), is
 ignored (a miss), never trusted.
 
-One piece (about 1200 lines): splitting, sampling, the cache and the race are the stages of one decision and share its worker protocol (simplification is in ``simplify``).
+One piece (about 1200 lines): splitting, sampling, the cache and the race are the stages of one
+decision and share its worker protocol (simplification is in ``simplify``).
 """
 from __future__ import annotations
 
@@ -74,7 +76,8 @@ from ..resources import cache_directory
 from .base import Result, Verdict, exact_sign, Undecided, falsifies
 from . import procs
 from .procs import Child, become_subreaper, kill_descendants, kill_tree
-from .simplify import REVERSED, Simplifier, simplified_parts, simplify, split, split_pairs  # noqa: F401
+from .simplify import (REVERSED, Simplifier, simplified_parts, simplify, split,  # noqa: F401
+                       split_pairs)
 
 __all__ = ["Decider", "CHOICES", "qepcad_suits", "canonical", "split", "simplify",
            "sample_counterexample", "cache_directory"]
@@ -297,7 +300,8 @@ _NUMERIC = {"==": lambda v: abs(v) <= _EPS, "!=": lambda v: abs(v) > _EPS,
 
 def _evaluator(f, syms, ops=None, compiled: dict | None = None):
     """f (NNF, atoms p ~ 0) -> a function point -> bool.  ``ops`` None: exact (rational
-    points, given as ``_scaled``); _STRICT / _LENIENT: floating-point filters whose atoms are true only when robustly
+    points, given as ``_scaled``); _STRICT / _LENIENT: floating-point filters whose atoms are
+    true only when robustly
     true / whenever they may be true (NNF is monotone in its atoms, so the whole formula is
     under- / over-approximated: a filter only, every hit is then checked exactly).
     ``compiled``: atom -> term list, shared between evaluators."""
@@ -315,8 +319,7 @@ def _evaluator(f, syms, ops=None, compiled: dict | None = None):
         return lambda pt: any(g(pt) for g in parts)
     if isinstance(f, _REL):
         if f not in compiled:
-            p = f.lhs if f.rhs == 0 else sympy.expand(f.lhs - f.rhs)
-            compiled[f] = _Terms(_compile(p, syms))
+            compiled[f] = _compiled_atom(f, syms)
         poly = compiled[f]
         op = ops[f.rel_op]
         if exact:          # the sign of the value is the numerator's
@@ -326,9 +329,24 @@ def _evaluator(f, syms, ops=None, compiled: dict | None = None):
     raise _NotRational
 
 
+_ATOMS: dict = {}         # (atom, symbols) -> _Terms, in a worker (atoms recur across parts)
+_ATOMS_MAX = 20000
+
+
+def _compiled_atom(f, syms) -> "_Terms":
+    key = (f, tuple(syms))
+    out = _ATOMS.get(key)
+    if out is None:
+        if len(_ATOMS) > _ATOMS_MAX:
+            _ATOMS.clear()
+        p = f.lhs if f.rhs == 0 else sympy.expand(f.lhs - f.rhs)
+        out = _ATOMS[key] = _Terms(_compile(p, syms))
+    return out
+
+
 def _solvers(equations, syms):
     """For equations ``p = 0`` the sample points must satisfy: (variable index, coefficients of
-    degree 0, 1[, 2] in that variable: compiled, and as sympy expressions)."""
+    degree 0, 1[, 2] in that variable, compiled)."""
     out = []
     used: set = set()
     for p in equations:
@@ -347,7 +365,7 @@ def _solvers(equations, syms):
         compiled = [_Terms([(c, m[:i] + (0,) + m[i + 1:]) for c, m in terms if m[i] == k])
                     for k in range(d + 1)]                          # c0, c1[, c2]
         used.add(i)
-        out.append((i, compiled, [_term_expr(t.terms, syms) for t in compiled]))
+        out.append((i, compiled))
     return out
 
 
@@ -371,7 +389,7 @@ def _on_equations(pt, syms, solvers, rng, roots=None, exact=True):
     chosen: list = []
     roots = list(roots) if roots is not None else None
     try:
-        for i, compiled, exprs in solvers:
+        for i, compiled in solvers:
             if not irrational:
                 step = _rational_step(compiled, vals, roots, rng, chosen)
                 if step is None:
@@ -394,7 +412,7 @@ def _on_equations(pt, syms, solvers, rng, roots=None, exact=True):
                 c = [_peval(t.floats, vals) for t in compiled]
             else:
                 subs = {s: _exact(v) for s, v in zip(syms, vals)}
-                c = [sympy.expand(e.xreplace(subs)) for e in exprs]
+                c = [sympy.expand(_term_expr(t.terms, syms).xreplace(subs)) for t in compiled]
             value = _irrational_step(c, roots, rng, chosen, floating)
             if value is None:
                 return None
@@ -462,7 +480,8 @@ def _sampling_tests(f, syms: list, nnf) -> tuple:
         exact = _evaluator(neg, syms, None, shared)
         test = lambda pt: exact(_scaled(pt))  # noqa: E731
         maybe = _evaluator(neg, syms, _NUMERIC, shared)
-        eqs = [a for a in (neg.args if isinstance(neg, sympy.And) else [neg]) if isinstance(a, _REL) and a.rel_op == "=="]
+        eqs = [a for a in (neg.args if isinstance(neg, sympy.And) else [neg])
+               if isinstance(a, _REL) and a.rel_op == "=="]
     else:
         holds = _evaluator(nnf, syms, None, shared)
         robust = _evaluator(nnf, syms, _NUMERIC, shared)

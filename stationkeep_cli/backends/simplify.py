@@ -27,7 +27,8 @@ from sympy.core.basic import Basic
 
 from .base import Undecided, exact_sign
 
-__all__ = ["REVERSED", "Simplifier", "simplify", "split", "split_pairs", "simplified_parts", "MAX_PARTS"]
+__all__ = ["REVERSED", "Simplifier", "simplify", "split", "split_pairs", "simplified_parts",
+           "MAX_PARTS"]
 
 MAX_PARTS = 64           # more parts than this: decided whole
 
