@@ -36,7 +36,10 @@ class NormalForms:
                              for P in polys]
 
     def normal_form(self, expr) -> sympy.Expr:
-        """The remainder of ``expr`` modulo the basis, expanded."""
+        """The remainder of ``expr`` modulo the basis, expanded (0 when the ideal is the whole
+        ring, whatever ``expr`` is)."""
+        if self.G.exprs == [1]:
+            return sympy.Integer(0)
         if self.ring is not None:
             try:
                 e = self.ring.from_expr(expr)

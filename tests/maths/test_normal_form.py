@@ -47,3 +47,4 @@ def test_other_symbols_and_irrational_coefficients_take_the_reduce_route():
             assert nf.normal_form(expr) == want
     whole = NormalForms([d, d - 1], (d,), "lex")
     assert whole.normal_form(d ** 2 + 3) == 0                       # no common zero
+    assert whole.normal_form(d / 3 + g) == 0                        # whatever the expression
