@@ -2,11 +2,12 @@
 (``decide``): negation normal form with every comparison written ``p ~ 0`` (p expanded), the
 comparisons between numbers decided exactly, and ``A -> B & C`` split into ``A -> B``, ``A -> C``.
 
-The same normal form as ``maths.lie.atoms_nnf`` (whose atoms it builds alike), computed in one
-walk that carries the polarity instead of sympy's ``to_nnf`` followed by sympy's ``And``/``Or``
-constructors: these canonicalise and sort every argument on every call
-(``Relational.canonical``, ``ordered``), which cost more than z3's answer on the small parts a
-decision is made of.  Here
+The normal form of ``maths.lie.atoms_nnf`` with each atom in one sign (``p ~ 0`` and
+``-p ~' 0`` are one atom), computed in one walk that carries the polarity instead of sympy's
+``to_nnf`` followed by sympy's ``And``/``Or`` constructors: these canonicalise and sort every
+argument on every call (``Relational.canonical``, ``ordered``), which cost more than z3's
+answer on the small parts a decision is made of.  (``atoms_nnf`` itself stays as it is: its
+formulas are printed -- .kyx lemmas, reports -- with the atoms as the user wrote them.)  Here
 
 - a comparison is normalised once per polarity (``Simplifier.memo``, shared by every part of a
   formula: the hypotheses of ``H -> B & C`` are converted once, not once per part);
