@@ -30,7 +30,9 @@ methods (mode -> rule that proved its invariance), premise (the failing premise,
 counterexample comes from), counterexample (dL name -> exact value: the initial state of a
 false entry, or the state where the premise fails), time (false entries: the duration of the
 counterexample run, exact; "0" for a state of the precondition outside the postcondition) and
-trajectory (violated in simulation only: [t, {name: value}] samples, floats)."""
+trajectory (violated in simulation only: [t, {name: value}] samples, floats) and cached (true
+when the verdict was kept from an earlier run: its seconds are 0); the object's cached counts
+those entries."""
 
 IMPORT_EXIT = """Exit status (import): 0 when every entry was written or skipped as unsupported; 1 when
 some entry does not parse or hit an internal error; 2 bad input (the file cannot be read, has no
