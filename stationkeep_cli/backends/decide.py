@@ -226,14 +226,13 @@ def _quick_terms(p, index: dict):
     return [(c, m) for m, c in out.items() if c != 0]
 
 
-def _peval(terms, point) -> Fraction:
-    total = Fraction(0)
-    for c, m in terms:
-        t = c
-        for v, k in zip(point, m):
-            if k:
-                t *= v ** k
-        total += t
+def _peval(terms, point) -> float:
+    """The floating-point value at ``point`` of ``_Terms.floats``."""
+    total = 0.0
+    for c, exps in terms:
+        for i, k in exps:
+            c *= point[i] ** k
+        total += c
     return total
 
 
@@ -246,7 +245,8 @@ class _Terms:
 
     def __init__(self, terms: list):
         self.terms = terms                       # [(Fraction, exponents)]
-        self.floats = [(_float(c), m) for c, m in terms]    # for floating-point filters
+        self.floats = [(_float(c), tuple((i, k) for i, k in enumerate(m) if k))
+                       for c, m in terms]                # for floating-point filters
         scale = 1
         for c, _ in terms:
             scale = scale * c.denominator // math.gcd(scale, c.denominator)
