@@ -239,6 +239,9 @@ def generate(spec, outdir, timeout, backend, jobs, no_cache):
             click.echo(f"warning: {c.id}: the spec gives no invariant and none was generated; "
                        f"no ArchiveEntry is written for it (only the Lemmas of its proof, if any)",
                        err=True)
+        elif c.id == "reachability":      # the block could not be built (symbolic constants)
+            click.echo(f"warning: reachability is {c.verdict} here ({c.reason}); no entry is "
+                       f"written for its lemmas", err=True)
         elif c.kind == "safety" and c.verdict.value != "proved":
             click.echo(f"warning: {c.id} is {c.verdict} here; its archive entry uses ODE(1) "
                        f"where no rule proved a mode", err=True)

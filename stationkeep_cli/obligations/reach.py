@@ -68,7 +68,7 @@ from dataclasses import dataclass, field
 import sympy
 from sympy.logic.boolalg import Boolean
 
-from ..errors import SpecError
+from ..errors import SpecError, Unsupported
 from ..maths.lie import atoms_nnf, lie_derivative
 from ..maths.lzz import Flow, LieChainTooLong, exit_conditions, invariance_conditions
 from ..spec.model import HybridModel, Mode, check_keys
@@ -153,6 +153,12 @@ def parse_reachability(model: HybridModel) -> Reachability | None:
     for key in ("regions", "lemmas", "chain", "goal"):
         if key not in raw:
             raise spec.error(f"reachability has no '{key}' ({REACH_KEYS[key]})", *base)
+    symbolic = sorted(c.name for c in model.constants.values() if c.value is None)
+    if symbolic:          # the epsilons, bounds and angles below are exact numbers
+        raise Unsupported(f"the reachability lemmas need a value for every constant; "
+                          f"{', '.join(symbolic)} {'is' if len(symbolic) == 1 else 'are'} "
+                          f"symbolic (`skverify parameters` decides the lemmas over their "
+                          f"ranges)")
     generic = None
     if raw.get("generic") is not None:
         generic = _reach_formula(model, raw["generic"], "reachability generic set",

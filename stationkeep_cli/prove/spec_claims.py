@@ -23,6 +23,7 @@ from typing import Generator
 import sympy
 
 from ..backends.base import Verdict, format_value
+from ..errors import Unsupported
 from ..spec.model import HybridModel, SafetyProperty
 from ..obligation import Obligation, Provenance, implication
 from ..obligations.coherence import abstraction_obligations
@@ -432,9 +433,18 @@ def _reach(model: HybridModel):
     hit = _REACH.get(id(model))
     if hit is not None and hit[0]() is model:
         return hit[1]
-    built = (reachability_obligations(model), reachability_theorems(model))
+    try:
+        built = (reachability_obligations(model), reachability_theorems(model))
+    except Unsupported as exc:    # the block cannot be built here: one claim, unknown
+        built = ([], [], str(exc))
     _REACH[id(model)] = (weakref.ref(model), built)
     return built
+
+
+def _reach_unsupported(model: HybridModel) -> str | None:
+    """Why the model's reachability block cannot be built (symbolic constants), or None."""
+    built = _reach(model)
+    return built[2] if len(built) > 2 else None
 
 
 def claim_ids(model: HybridModel, *, reachability: bool = True) -> list:
@@ -447,7 +457,7 @@ def claim_ids(model: HybridModel, *, reachability: bool = True) -> list:
         ids.append("coherence")
     ids += [f"safety/{p}" for p in model.safety]
     if reachability and "reachability" in (model.spec.data or {}):
-        ids += [t.id for t in _reach(model)[1]]
+        ids += [t.id for t in _reach(model)[1]] or ["reachability"]
     return ids
 
 
@@ -476,8 +486,8 @@ def model_plan(model: HybridModel, only: tuple = ()) -> Generator:
     """A plan deciding the model's claims (those selected by ``only`` and what they rest on);
     returns [ClaimResult] in report order."""
     wanted = set(select(model, only))
-    reach_obs, theorems = _reach(model) if any(w.startswith("reachability") for w in wanted) \
-        else ([], [])
+    reach_obs, theorems = _reach(model)[:2] if any(w.startswith("reachability")
+                                                   for w in wanted) else ([], [])
     theorems = [t for t in theorems if t.id in wanted]
     deps = {"coherence", "abstraction"}
     need = set(wanted)
@@ -502,12 +512,16 @@ def model_plan(model: HybridModel, only: tuple = ()) -> Generator:
         names.append("_reach")
     outcomes = yield from parallel(plans)
     claims = {n: o for n, o in zip(names, outcomes) if n != "_reach"}
+    if "reachability" in wanted and _reach_unsupported(model):
+        claims["reachability"] = ClaimResult(
+            "reachability", "reachability", "the reachability lemmas and their theorem",
+            ClaimVerdict.UNKNOWN, "-", reason="unsupported: " + _reach_unsupported(model))
     if covered:
         reach_results = outcomes[names.index("_reach")]
         for c in theorem_claims(model, theorems, covered, reach_results, claims):
             claims[c.id] = c
         yield from reach_nonvacuity(model, claims)
-    order = claim_ids(model, reachability=bool(theorems))
+    order = claim_ids(model, reachability=bool(theorems) or "reachability" in claims)
     return [resolve(claims[c], claims) for c in order if c in claims]
 
 

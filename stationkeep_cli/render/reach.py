@@ -22,6 +22,7 @@ from typing import Mapping, Sequence
 
 import sympy
 
+from ..errors import Unsupported
 from ..spec.model import HybridModel
 from ..obligation import Obligation
 from ..spec.formula import to_infix
@@ -40,7 +41,10 @@ def render_reach_entries(model: HybridModel, obligations: Sequence[Obligation],
     from ..obligations.reach import RULE, lemma_summaries, parse_reachability
     from ..obligations.angles import AngleTranslator
 
-    R = parse_reachability(model)
+    try:
+        R = parse_reachability(model)
+    except Unsupported:       # symbolic constants: no lemma can be stated (check says so)
+        return ""
     if R is None:
         return ""
     names = dict(names) if names is not None else kyx_names(model)

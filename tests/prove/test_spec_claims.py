@@ -158,3 +158,18 @@ def test_an_inductive_invariant_too_weak_for_post_is_not_called_non_inductive(tm
     assert r.exit_code == 1 and "NOT PROVED  safety/p" in r.output
     assert "is invariant in every mode but its init or post premise fails" in r.output
     assert "not shown inductive" not in r.output and "x^2 + y^2 <= 1" in r.output
+
+
+def test_reachability_over_symbolic_constants_is_one_unknown_claim(run_plan):
+    """The shipped parametric model: its lemmas' epsilons are parameters, which the
+    reachability builder cannot use (it needs exact numbers): the block is one claim, unknown,
+    saying why (it used to be a traceback); nothing about it is proved."""
+    from stationkeep_cli.resources import data_dir
+    text = data_dir("models").joinpath("station_keeping_parametric.yaml").read_text()
+    model = build_model(load_spec_text(text, "p.yaml"))
+    assert [c for c in select(model, ()) if c.startswith("reachability")] == ["reachability"]
+    claims = {c.id: c for c in run_plan(model_plan(model, ("reachability",)))}
+    assert list(claims) == ["reachability"]
+    reach = claims["reachability"]
+    assert reach.verdict is ClaimVerdict.UNKNOWN
+    assert "e1, e2, e3, s are symbolic" in reach.reason
