@@ -34,6 +34,16 @@ class LazyGroup(click.Group):
     def list_commands(self, ctx):
         return sorted(set(super().list_commands(ctx)) | set(LAZY_COMMANDS))
 
+    def invoke(self, ctx):
+        """Ctrl-C anywhere in a command (loading the spec, importing a stage) is exit 130, as
+        during a proof search, not click's "Aborted!" with exit 1; a command that catches it
+        itself reports the table so far first."""
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            click.echo("interrupted", err=True)
+            raise click.exceptions.Exit(130) from None
+
     def get_command(self, ctx, name):
         if name in LAZY_COMMANDS and name not in self.commands:
             import importlib

@@ -21,3 +21,19 @@ def test_an_interrupted_run_lists_reachability_claims_only_once_they_are_built(d
     claim_ids(default_model)
     assert obligations_built(default_model)
     assert _listable(default_model, ()) == ()
+
+
+def test_ctrl_c_before_the_proof_search_is_exit_130(monkeypatch):
+    """Ctrl-C while the spec is loaded (before check's own handler is reached) is exit 130
+    with one line, not click's "Aborted!" and exit 1."""
+    from click.testing import CliRunner
+
+    import stationkeep_cli.commands.check as check_module
+    from stationkeep_cli.cli import cli
+
+    def interrupted(spec):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(check_module, "load_model", interrupted)
+    r = CliRunner().invoke(cli, ["check", "--no-cache"])
+    assert r.exit_code == 130
+    assert "interrupted" in r.output and "Aborted" not in r.output
