@@ -20,7 +20,7 @@ import sys
 import time
 import traceback
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from multiprocessing.connection import wait
 from typing import Any, Callable
 
@@ -41,6 +41,7 @@ class Task:
     limit: float
     on_timeout: Callable[[float], Any] = field(default=lambda limit: TaskFailed("timeout", limit))
     label: str = ""
+    memo_key: Any = field(default=None, compare=False, repr=False)   # see _known_key
 
 
 @dataclass
@@ -238,6 +239,7 @@ class _Pool:
         self.jobs = max(1, int(jobs))
         self.workers: list[_Worker] = []
         self.next_id = 0
+        self.known: dict = {}     # decided obligations (see _answer_known)
 
     def busy(self) -> list:
         """The workers running a task."""
@@ -283,6 +285,7 @@ class _Pool:
             return
         _, key, i, t, _, _ = w.task
         w.task = None
+        _remember(self.known, t, value)
         plans.deliver(key, i, value, elapsed, used, t)
 
     def _kill_overdue(self, plans: _Plans):
@@ -320,14 +323,46 @@ def _decide_batch(plans: _Plans, pool: _Pool, decider):
         plans.deliver(key, i, r, r.seconds, None, t)
 
 
+def _known_key(t: Task):
+    """The memo key of an obligation task: its closed formula, backend and time limit."""
+    if t.memo_key is None:
+        ob, backend, timeout = t.args
+        t.memo_key = (ob.closed_formula, backend, timeout)
+    return t.memo_key
+
+
+def _answer_known(plans: _Plans, known: dict) -> None:
+    """Queued obligations whose formula a worker already proved or refuted (for another
+    entry, or another candidate) get that answer at once, without a worker."""
+    while True:
+        hits = [q for q in plans.queue if q[2].fn == DECIDE_FN and _known_key(q[2]) in known]
+        if not hits:
+            return
+        for q in hits:
+            plans.queue.remove(q)
+        for key, i, t in hits:
+            r = known[_known_key(t)]
+            plans.deliver(key, i, replace(r, obligation_id=t.args[0].id, seconds=0.0,
+                                          cached=True), 0.0, 0.0, t)
+
+
+def _remember(known: dict, t: Task, value) -> None:
+    from ..backends.base import Result, Verdict
+    if t.fn == DECIDE_FN and isinstance(value, Result) and \
+            value.verdict in (Verdict.PROVED, Verdict.REFUTED):
+        known[_known_key(t)] = value
+
+
 def _run_workers(plans: _Plans, jobs: int, decider) -> dict:
-    """Every task in worker processes (obligations by ``decider`` if given) until all plans end."""
+    """Every task in worker processes (obligations by ``decider`` if given) until all plans end;
+    an obligation decided before is answered from memory (``_answer_known``)."""
     pool = _Pool(jobs)
     try:
         while plans.queue or any(w.task for w in pool.workers):
             if decider is not None and any(q[2].fn == DECIDE_FN for q in plans.queue):
                 _decide_batch(plans, pool, decider)
                 continue
+            _answer_known(plans, pool.known)
             pool.hand_out(plans.queue)
             if not pool.busy():
                 continue

@@ -1,0 +1,35 @@
+"""The runner's memory of decided obligations (kyximport/runner.py): an obligation whose formula
+a worker proved or refuted before is answered again at once -- with its own id, the same
+verdict, and for a refutation the same counterexample."""
+from __future__ import annotations
+
+import sympy
+
+from stationkeep_cli.backends.base import Verdict
+from stationkeep_cli.kyximport.runner import DECIDE_FN, Task, run_plans
+from stationkeep_cli.obligation import Obligation, Provenance
+
+x = sympy.Symbol("x", real=True)
+
+
+def _ob(oid: str, formula) -> Obligation:
+    return Obligation(id=oid, formula=formula, description="d", provenance=Provenance("t"),
+                      kind="implication")
+
+
+def _plan(oid: str, formula):
+    (r,) = yield [Task(DECIDE_FN, (_ob(oid, formula), "z3", 5.0), 5.0)]
+    return r
+
+
+def test_a_formula_decided_before_is_answered_from_memory():
+    true_f, false_f = sympy.Ge(x ** 2, 0), sympy.Gt(x, 0)
+    plans = {"a": _plan("a", true_f), "b": _plan("b", true_f),
+             "c": _plan("c", false_f), "d": _plan("d", false_f)}
+    out = {k: v[0] for k, v in run_plans(plans, jobs=1).items()}
+    assert out["a"].verdict is Verdict.PROVED and out["b"].verdict is Verdict.PROVED
+    assert out["c"].verdict is Verdict.REFUTED and out["d"].verdict is Verdict.REFUTED
+    assert [out[k].obligation_id for k in "abcd"] == list("abcd")
+    assert not out["a"].cached and out["b"].cached and out["d"].cached
+    assert out["d"].counterexample == out["c"].counterexample
+    assert sympy.Gt(x, 0).subs(x, out["d"].counterexample["x"]) is sympy.false
