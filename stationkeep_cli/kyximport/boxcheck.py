@@ -104,7 +104,7 @@ def _task(q, backend: str, timeout: float, names: dict) -> Task:
                     label=q.id)
     return Task("stationkeep_cli.kyximport.tasks:invariance",
                 (q.ode, q.inv, q.prefix, q.provenance, backend, timeout,
-                 INVARIANCE_BUDGET * timeout),
+                 INVARIANCE_BUDGET * timeout, q.method),
                 (INVARIANCE_BUDGET + 1) * timeout, label=q.prefix)
 
 

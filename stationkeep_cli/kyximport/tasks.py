@@ -171,7 +171,7 @@ def violating_run(ob_id: str, provenance: Provenance, field: dict, gens: tuple, 
 
 
 def invariance(ode, inv, prefix: str, provenance: Provenance, backend: str, timeout: float,
-               budget: float) -> dict:
+               budget: float, method: str = "auto") -> dict:
     """Run the shared invariance proof search (prove/invariance.py) in this worker, deciding its
     obligations one after another (each with ``timeout``; once ``budget`` seconds have passed
     the rest are answered unknown without being decided).  Building the rules' obligations
@@ -185,7 +185,7 @@ def invariance(ode, inv, prefix: str, provenance: Provenance, backend: str, time
 
     from ..prove.invariance import invariance_plan
     deadline = _time.monotonic() + budget
-    plan = invariance_plan(ode, inv, prefix=prefix, provenance=provenance)
+    plan = invariance_plan(ode, inv, prefix=prefix, provenance=provenance, method=method)
     unknown_s = 0.0
     used: set = set()
     try:

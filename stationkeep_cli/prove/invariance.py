@@ -44,8 +44,9 @@ from ..spec.formula import to_infix
 __all__ = ["ODE", "Step", "Attempt", "InvarianceOutcome", "invariance_plan", "METHODS",
            "RULE_KINDS", "conjuncts", "degree_bound", "MAX_DEGREE"]
 
-# method names a spec (or a caller) may force; "auto" tries them all in order
-METHODS = ("auto", "dW", "dI", "darboux", "barrier", "lzz")
+# method names a spec (or a caller) may force; "auto" tries them all in order, "cheap" all but
+# the complete (and costly) LZZ criterion
+METHODS = ("auto", "cheap", "dW", "dI", "darboux", "barrier", "lzz")
 RULE_KINDS = {"dW": "domain", "dI": "di-step", "dbx": "darboux", "barrier": "barrier",
               "lzz": "lzz"}
 _PREMISE = {"dW": "domain", "dI": "step", "dbx": "cofactor", "barrier": "boundary"}
@@ -410,6 +411,8 @@ class _Search:
         m = self.method
         if m == "auto":
             return {"dW", "dI", "dbx", "barrier", "lzz"}
+        if m == "cheap":
+            return {"dW", "dI", "dbx", "barrier"}
         return {"darboux": {"dbx"}, "dW": {"dW"}, "dI": {"dI"}, "barrier": {"barrier"},
                 "lzz": {"lzz"}}[m]
 

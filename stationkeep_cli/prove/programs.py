@@ -209,6 +209,7 @@ class InvarianceQuestion:
     inv: Boolean
     prefix: str
     provenance: Provenance
+    method: str = "auto"          # invariance.METHODS: "cheap" leaves LZZ out
 
 
 @dataclass(frozen=True)
@@ -532,7 +533,9 @@ class _Prover:
         cands = list(self.candidates(self.request("ode", node, stack, goal, where)))
         attempts = [("inv", c) for c in cands if c.given]
         if self.solution(node) is not None:
-            attempts.append(("solve", None))
+            # the given invariants by the cheap rules, then the solution, then the given ones
+            # by every rule (LZZ is costly: not built when the solution proves the ODE)
+            attempts = [("cheap", c) for _, c in attempts] + [("solve", None)] + attempts
         attempts += [("inv", c) for c in cands if not c.given]
         failures, unknown = [], False
         for k, (how, cand) in enumerate(attempts, start=1):
@@ -544,7 +547,8 @@ class _Prover:
                 res = yield from self.solve(st, node, stack, goal, w)
                 label = "solve"
             else:
-                res = yield from self.ode_invariant(st, node, cand.formula, stack, goal, w)
+                res = yield from self.ode_invariant(st, node, cand.formula, stack, goal, w,
+                                                    "cheap" if how == "cheap" else "auto")
                 label = f"{self.text(cand.formula)} ({cand.source})"
             if res.proved:
                 return res
@@ -555,9 +559,11 @@ class _Prover:
                             f"polynomial solution")
         return ProofOutcome(False, failures, unknown)
 
-    def ode_invariant(self, st: _State, node: Evolve, J, stack: list, goal, w: _Where):
-        """Sub-plan: ``J`` holds at the start (where the domain does), ``J`` is invariant, and
-        the rest holds from every state of ``J`` and the domain."""
+    def ode_invariant(self, st: _State, node: Evolve, J, stack: list, goal, w: _Where,
+                      method: str = "auto"):
+        """Sub-plan: ``J`` holds at the start (where the domain does), ``J`` is invariant (by
+        the invariance rules ``method``), and the rest holds from every state of ``J`` and the
+        domain."""
         xs = node.variables
         after = self.havoc(st, xs)
         sub = dict(after.values)
@@ -569,7 +575,8 @@ class _Prover:
         gens = tuple(sorted(syms, key=lambda s: s.name))
         ode = ODE(field=fld, domain=dom, context=context, gens=gens, mode=w.path)
         q = InvarianceQuestion(ode, inv, f"{self.name}/{w.path}/ode",
-                               replace(self.provenance, premise=f"{w.path}/ode/invariance"))
+                               replace(self.provenance, premise=f"{w.path}/ode/invariance"),
+                               method)
         outs = yield from parallel([
             self.first_order(st.assume(st.of(node.domain)), J, w, "ode", "init"),
             self.ask_invariance(q, w),
