@@ -581,7 +581,10 @@ class ReachabilityBuilder:
     def _time_bound(self, p, eps_term):
         """p(x0)/epsilon with the constants' values, in the initial variables x0."""
         m = self.model
-        bound = sympy.simplify((p / eps_term).subs({c.symbol: c.value for c in m.constants.values()}))
+        # expanded, radicals out of denominators, common factors pulled out: sympy.simplify's
+        # form on these quotients, without its first call's import of sympy.physics (0.3 s)
+        bound = sympy.factor_terms(sympy.radsimp(sympy.expand(
+            (p / eps_term).subs({c.symbol: c.value for c in m.constants.values()}))))
         return bound.subs({x: sympy.Symbol(f"{x.name}0") for x in m.state})
 
     def _exit_obs(self, lem: Lemma, reached, entered, lzz_notes):
@@ -808,7 +811,7 @@ class ReachabilityBuilder:
                 rate = _reduce_on(lie_derivative(w, mode.field), Z, m)
                 if rate is None or not rate.is_Rational or rate >= 0:
                     continue
-                t_blow = sympy.simplify(sympy.Symbol(f"{w.name}0") / -rate)
+                t_blow = sympy.Symbol(f"{w.name}0") / -rate       # rate: a rational < 0
                 self.ob(f"{pre}/rate-{w.name}",
                         sympy.Implies(self.hyp(Z), sympy.Eq(lie_derivative(w, mode.field), rate,
                                                              evaluate=False)),
