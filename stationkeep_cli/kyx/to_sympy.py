@@ -275,6 +275,8 @@ def clear_denominators(f, signs: Mapping):
     if f is sympy.true or f is sympy.false or isinstance(f, bool):
         return f
     if isinstance(f, sympy.core.relational.Relational):
+        if all(p.exp.is_Rational and p.exp >= 0 for p in f.atoms(sympy.Pow)):
+            return f                  # no division by a term: nothing to clear (and fast)
         diff = f.lhs - f.rhs
         num, den = sympy.fraction(sympy.together(diff))
         if den.is_number:
