@@ -47,6 +47,7 @@ def mentions_qepcad(item, sources: dict) -> bool:
     return sources[function]
 
 
+@pytest.hookimpl(tryfirst=True)      # before -m deselects by the markers
 def pytest_collection_modifyitems(config, items):
     """The tests that touch QEPCAD B get the ``qepcad`` marker when a run selects by it:
     ``.ci/run`` runs them once more with QEPCAD B hidden (``-m qepcad``), where each must skip
