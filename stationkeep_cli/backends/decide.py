@@ -85,7 +85,7 @@ __all__ = ["Decider", "CHOICES", "qepcad_suits", "canonical", "split", "simplify
 CHOICES = ("auto", "all", "z3", "cvc5", "qepcad")
 GRACE_S = 0.5            # the parent kills a worker at timeout_s + GRACE_S
 HEAD_START_S = 0.2       # auto: z3 runs alone this long before the others join the race
-FIRST_POINTS = 64        # sample points tried before z3's head start ...
+FIRST_POINTS = 16        # sample points tried before z3's head start ...
 MAX_POINTS = 300         # ... and the rest of them, when z3 did not decide, before the race
 FORMAT = 1               # cache record format
 
