@@ -169,7 +169,8 @@ def test_the_search_tries_later_jumps_and_a_loop_that_ends_after_a_jump(run_plan
 
 @pytest.mark.slow
 def test_check_proves_the_models_and_refutes_the_gain(tmp_path):
-    for name in ("bouncing_ball.yaml", "sampled_controller.yaml"):
+    # models/bouncing_ball.yaml: the README's example shows its whole report (tests/test_readme.py)
+    for name in ("sampled_controller.yaml",):
         res = run("check", "--no-cache", "--backend", "z3", "-j", "1",
                   str(data_dir("models").joinpath(name)))
         assert res.exit_code == 0, res.output
