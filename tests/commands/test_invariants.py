@@ -147,8 +147,15 @@ def test_algebraic_coefficients_from_the_spec(tmp_path, model):
 # ---------------------------------------------------------------------------------------------
 # integrals
 
-def test_integrals_turn(model):
-    r = run(integrals_command, "--mode", "turn", "--vars", "g,h,e")
+@pytest.fixture(scope="module")
+def integrals_turn():
+    """`skverify integrals --mode turn --vars g,h,e` on the default spec, run once for the
+    tests that read its text."""
+    return run(integrals_command, "--mode", "turn", "--vars", "g,h,e")
+
+
+def test_integrals_turn(integrals_turn):
+    r = integrals_turn
     assert r.exit_code == 0, r.output
     out = r.stdout
     assert "V = (2*e*h + 1)/e^2" in out
@@ -181,9 +188,8 @@ def test_integrals_json_shape(model):
                           + 2 * g * (h + 1) / e) == 0
 
 
-def test_integrals_safety_snippet_is_proved_by_check(tmp_path):
-    r = run(integrals_command, "--mode", "turn", "--vars", "g,h,e")
-    lines = r.stdout.splitlines()
+def test_integrals_safety_snippet_is_proved_by_check(tmp_path, integrals_turn):
+    lines = integrals_turn.stdout.splitlines()
     start = lines.index("safety:")
     snippet = "\n".join(lines[start:start + 5]) + "\n"
     text = default_text()
