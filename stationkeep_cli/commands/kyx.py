@@ -7,7 +7,6 @@ from pathlib import Path
 
 import click
 
-from ..report import plural
 from .support import handle_errors, save_run, write_atomic
 from ..kyximport.runner import cpu_count
 
@@ -134,6 +133,7 @@ def import_command(archive, outdir, jobs, timeout, backend):
     """
     from ..kyximport.check import check_imported, roundtrip_problems
     from ..kyximport.convert import BoxProblem, Imported
+    from ..report import plural
     _check_backend(backend)
     items = _load(archive)
     # every entry is checked: guesses to pick the invariant, given invariants to report
@@ -255,7 +255,8 @@ def render_table(report, *, verbose: bool = False, jobs: int | None = None) -> s
                f"{c['unknown']} unknown, {c['unsupported']} unsupported")
     if c["error"]:
         summary += f", {c['error']} error"
-    tail = f" ({plural(len(report.outcomes), 'entry', 'entries')}, {report.wall_seconds:.1f} s wall"
+    n = len(report.outcomes)        # (report.plural's wording, without importing report)
+    tail = f" ({n} {'entry' if n == 1 else 'entries'}, {report.wall_seconds:.1f} s wall"
     kept = sum(o.cached for o in report.outcomes)
     if kept:
         tail += f", {kept} kept from an earlier run"
@@ -324,16 +325,18 @@ def check_kyx_command(archive, as_json, jobs, timeout, backend, strict, verbose,
     """
     import time
 
-    from ..kyximport.check import ArchiveReport, check_imported, kept_outcomes, read_archive
-    _check_backend(backend)
+    from ..kyximport.outcome import ArchiveReport, kept_outcomes, read_archive
     jobs = jobs or cpu_count()
     start = time.perf_counter()
     text = read_archive(archive)
     cache = None if no_cache else entry_cache(backend, timeout, hints=not no_hints)
+    # every verdict kept: nothing is parsed, decided or even imported (no sympy, no solver)
     outcomes, keys = kept_outcomes(text, cache) if cache is not None else (None, None)
     interrupted = False
     progress = None
     if outcomes is None:
+        from ..kyximport.check import check_imported
+        _check_backend(backend)
         items = _load(archive, text)
         if not as_json and sys.stderr.isatty():
             total = len(items)

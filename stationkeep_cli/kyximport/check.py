@@ -39,32 +39,32 @@ A premise that fails (dI, say) means only "not proved by this method": it is nev
 LZZ conditions are exact, so their counterexample is a state where the invariant is really
 left -- still no counterexample to the problem (the initial states may never reach it).
 
-One piece (about 690 lines): the planner of one entry and the archive driver share the Outcome vocabulary.
+One piece (about 760 lines): the planner of one entry and the archive driver share the Outcome vocabulary.
 """
 from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Callable
 
 import sympy
 
 from ..backends.base import Result, Verdict, format_value
-from ..errors import SkverifyError, SpecError
+from ..errors import SpecError
 from ..maths.lie import atoms_nnf
 from ..obligation import Obligation, Provenance
 from ..spec.formula import to_infix
 from .boxcheck import plan_box_entry
 from .convert import BoxProblem, Candidate, Imported, Skipped, convert_archive
+from .outcome import (OUTCOME_FIELDS, VERDICTS, ArchiveError, ArchiveReport, Outcome,
+                      kept_outcomes, read_archive)
 from .runner import Interrupted, Task, TaskFailed, parallel, run_plans
 
 __all__ = ["Outcome", "ArchiveReport", "plan_entry", "check_archive", "check_imported",
-           "kept_outcomes",
+           "kept_outcomes", "ArchiveError", "read_archive",
            "roundtrip_problems", "VERDICTS"]
 
-VERDICTS = ("proved", "false", "not_proved", "unknown", "unsupported", "error")
 # the invariance search of one mode may decide obligations for this many times --timeout
 # (then the rest are unknown); its worker is killed --timeout (+ grace) later
 INVARIANCE_BUDGET = 4
@@ -74,58 +74,6 @@ UNKNOWN_BUDGET = 4
 # the invariant generator (generated.py) of an entry with no candidate proved: no new stage
 # after this many times --timeout (its worker is killed at about twice that)
 GENERATION_BUDGET = 4
-
-
-@dataclass
-class Outcome:
-    entry: str | None
-    index: int
-    verdict: str                        # one of VERDICTS
-    reason: str = ""
-    seconds: float = 0.0
-    backend: str = ""
-    spec_name: str | None = None
-    invariant: str | None = None        # the invariant that proved it (or failed)
-    invariant_source: str | None = None
-    premise: str | None = None          # the failing premise
-    counterexample: dict | None = None  # dL name -> exact value text
-    methods: dict = field(default_factory=dict)   # mode -> dW / dI / LZZ
-    kind: str = "ArchiveEntry"
-    candidate: int | None = None        # index into Imported.candidates of `invariant`
-    cpu_seconds: float = 0.0            # CPU time of its tasks in the workers
-    time: str | None = None             # false by a certified run: its duration (exact)
-    trajectory: list | None = None      # violated in simulation: [(t, {name: float})]
-    unknown_cpu_seconds: float = 0.0    # CPU of its tasks that ended unknown (time limits)
-    cached: bool = False                # kept from an earlier run (entry_cache.py)
-
-    def as_json(self) -> dict:
-        return {"entry": self.entry, "index": self.index, "verdict": self.verdict,
-                "seconds": round(self.seconds, 3), "cpu_seconds": round(self.cpu_seconds, 3),
-                "backend": self.backend,
-                "reason": self.reason, "spec": self.spec_name, "invariant": self.invariant,
-                "invariant_source": self.invariant_source, "premise": self.premise,
-                "counterexample": self.counterexample, "time": self.time,
-                "methods": self.methods, "unknown_cpu_seconds": round(self.unknown_cpu_seconds, 3),
-                "trajectory": self.trajectory, "cached": self.cached}
-
-
-_OUTCOME_FIELDS = {f.name for f in dataclasses.fields(Outcome)}
-
-
-@dataclass
-class ArchiveReport:
-    file: str
-    outcomes: list
-    wall_seconds: float
-    interrupted: bool = False
-    cpu_seconds: float = 0.0        # this process and the workers' tasks
-
-
-    def counts(self) -> dict:
-        c = {v: 0 for v in VERDICTS}
-        for o in self.outcomes:
-            c[o.verdict] += 1
-        return c
 
 
 # ------------------------------------------------------------------------------ the plan
@@ -644,7 +592,7 @@ def _skipped_outcome(s: Skipped) -> Outcome:
 
 def _restored(fields: dict, it) -> Outcome:
     """A kept outcome (entry_cache.py) as the outcome of item ``it`` (its name and position)."""
-    out = Outcome(**{k: v for k, v in fields.items() if k in _OUTCOME_FIELDS})
+    out = Outcome(**{k: v for k, v in fields.items() if k in OUTCOME_FIELDS})
     old = out.spec_name
     out.entry, out.index, out.kind = it.entry, it.index, it.kind
     out.spec_name = getattr(it, "spec_name", None)
@@ -787,23 +735,6 @@ def check_imported(items: list, *, jobs: int = 1, timeout: float = 10.0, backend
     return [outcomes[k] for k in sorted(outcomes)], interrupted
 
 
-def kept_outcomes(text: str, cache) -> tuple[list | None, list]:
-    """(every entry's kept outcome when all of them are kept, else None; the text keys) -- a
-    rerun of an unchanged archive without parsing it."""
-    from .entry_cache import text_keys
-    keys = text_keys(text, cache.salt)
-    out = []
-    for i, key in enumerate(keys):
-        fields = cache.get(key)
-        if fields is None:
-            return None, keys
-        o = Outcome(**{k: v for k, v in fields.items() if k in _OUTCOME_FIELDS})
-        o.index, o.cached = i, True
-        out.append(o)
-    cache.hits += len(out)
-    return (out or None), keys
-
-
 def check_archive(path, *, jobs: int = 1, timeout: float = 10.0, backend: str = "z3",
                   on_done: Callable[[Outcome], None] | None = None,
                   use_lzz: bool | None = None, text: str | None = None,
@@ -831,24 +762,3 @@ def check_archive(path, *, jobs: int = 1, timeout: float = 10.0, backend: str = 
                                            text_keys=keys)
     used = time.process_time() - cpu + sum(o.cpu_seconds for o in outcomes)
     return ArchiveReport(file, outcomes, time.perf_counter() - start, interrupted, used)
-
-
-class ArchiveError(SkverifyError):
-    """An archive file that cannot be read."""
-
-
-def read_archive(path) -> str:
-    p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise ArchiveError(f"{p}: error: no such file") from None
-    except IsADirectoryError:
-        raise ArchiveError(f"{p}: error: is a directory, expected a .kyx archive") from None
-    except OSError as exc:
-        raise ArchiveError(f"{p}: error: cannot read: {exc.strerror}") from None
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = raw[: exc.start].count(b"\n") + 1
-        raise ArchiveError(f"{p}:{line}: error: not UTF-8 text") from None

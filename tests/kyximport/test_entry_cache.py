@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from stationkeep_cli.kyximport.check import check_archive
 from stationkeep_cli.kyximport.entry_cache import EntryCache, problem_key, text_keys
 from stationkeep_cli.kyximport.convert import convert_archive
@@ -91,3 +93,24 @@ def test_a_damaged_record_is_a_miss(tmp_path):
     out = _run(tmp_path, ARCHIVE, cache)
     assert not any(o.cached for o in out.values())
     assert out["False at the start"].verdict == "false"
+
+
+@pytest.mark.slow
+def test_a_kept_rerun_of_check_kyx_imports_no_sympy(tmp_path):
+    """The rerun's verdicts come from the cache alone: no parse, no decision, no sympy."""
+    import os
+    import subprocess
+    import sys
+    path = tmp_path / "a.kyx"
+    path.write_text(ARCHIVE)
+    env = dict(os.environ, SKVERIFY_CACHE_DIR=str(tmp_path / "c"))
+    env.pop("SKVERIFY_NO_CACHE", None)
+    probe = ("import sys\nfrom stationkeep_cli.cli import cli\n"
+             "try:\n    cli(['check-kyx', sys.argv[1], '-j', '1'])\n"
+             "except SystemExit as e:\n    print('exit', e.code, 'sympy' in sys.modules)\n")
+    runs = [subprocess.run([sys.executable, "-c", probe, str(path)], env=env,
+                           capture_output=True, text=True, timeout=120) for _ in range(2)]
+    first, again = (r.stdout for r in runs)
+    assert "1 proved, 2 false" in first and "exit 1 True" in first
+    assert "1 proved, 2 false" in again and "3 kept from an earlier run" in again
+    assert "exit 1 False" in again
