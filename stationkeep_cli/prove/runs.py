@@ -733,6 +733,10 @@ def violating_run(field: Mapping, gens: Sequence, start: Boolean, domain: Boolea
             return None          # exact and complete for these starts: nothing to simulate
     if not simulate:
         return None
+    began = time.monotonic()
+    import scipy.integrate  # noqa: F401 - its first import (~1 s) is not search time
+    if deadline is not None:
+        deadline += time.monotonic() - began
     for point in points[:SIMULATED_POINTS]:
         if deadline is not None and time.monotonic() > deadline:
             return None
