@@ -15,8 +15,10 @@ parts ``J_1 & ... & J_n``), ``C`` the parameter facts, ``Q_m``/``G_m`` the domai
 
 The candidates are tried in order until one is proved; once an entry has spent UNKNOWN_BUDGET x
 timeout in obligations that ended unknown, the remaining candidates are not tried (unknown).
-When none is proved and no counterexample is found, an invariant is generated (generated.py,
-prove/invgen.py) and checked like the others (``--no-hints`` drops the given ones first).
+When none is proved and no short counterexample run is found (exactly, by LZZ), an invariant is
+generated (generated.py, prove/invgen.py) and checked like the others (``--no-hints`` drops the
+given ones first); only when that fails too are runs simulated (prove/runs.py: numerical
+integration, the costly search), a certified one making the entry false.
 
 Verdicts (of the entry, a claim; its obligations are only the premises of one method):
 
@@ -345,8 +347,9 @@ class _Planner:
         tried, winner = yield from self._later_candidates(first, first_res)
         if winner is not None:
             return self._proved(winner, tried, base)
-        # no candidate: is the problem false after all?
-        refuted, sim = yield from self._counterexample_run(base)
+        # no candidate: is the problem false after all?  A short run first (exact and cheap),
+        # then a generated invariant, then simulated runs (numerical integration, costly)
+        refuted, _ = yield from self._counterexample_run(base, simulate=False)
         if refuted is not None:
             return refuted
         why = ""
@@ -359,6 +362,9 @@ class _Planner:
                     out.reason += (f"; the given invariant {self.text(given[0].invariant)} "
                                    f"({given[0].source}) is not shown inductive")
                 return out
+        refuted, sim = yield from self._counterexample_run(base, short=False)
+        if refuted is not None:
+            return refuted
         out = self._not_proved(tried, sim, base)
         if why:
             out.reason += f"; {why}"
@@ -418,15 +424,19 @@ class _Planner:
                        reason=f"invariant {self.text(winner.invariant)} from {winner.source}",
                        **base)
 
-    def _counterexample_run(self, base: dict):
-        """Sub-plan: a real counterexample run (certified, or short by LZZ); returns (a false
-        Outcome or None, the (mode, run) seen violating post in simulation only, or None)."""
+    def _counterexample_run(self, base: dict, short: bool = True, simulate: bool = True):
+        """Sub-plan: a real counterexample run (``short``: of short duration, exactly by LZZ;
+        ``simulate``: by prove/runs.py, certified when the ODE has a closed form); returns (a
+        false Outcome or None, the (mode, run) seen violating post in simulation only, or
+        None)."""
         imp = self.imp
         if imp.sequence:
             return None, None
-        subs = ([self.short_runs()] if self.use_lzz else []) + [self.runs()]
-        found = yield from parallel(subs)
-        (m, r), (rm, run) = (found if self.use_lzz else [(None, None)] + found)
+        short = short and self.use_lzz
+        subs = ([self.short_runs()] if short else []) + ([self.runs()] if simulate else [])
+        found = list((yield from parallel(subs))) if subs else []
+        m, r = found.pop(0) if short else (None, None)
+        rm, run = found.pop(0) if simulate else (None, None)
         if rm is not None and run.certified:
             return Outcome(verdict="false", backend=self._backend_text(),
                            reason=(f"a real counterexample run of {rm.name}: "
