@@ -130,16 +130,18 @@ def _algebraic(number, ctx, table, facts):
 
 
 _SHARED: dict = {"pid": None, "context": None, "uses": 0}
-_CONTEXT_USES = 1000          # decisions per context, then a fresh one (its symbols dropped)
+_CONTEXT_USES = 1             # decisions per context, then a fresh one (see shared_context)
 _INHERITED: list = []         # contexts of the parent, in a forked child: never freed there
 
 
 def shared_context():
-    """This process's z3 context, one for every decision (each with a solver of its own):
-    creating a context costs about 15 ms, more than most decisions take.  A forked child
-    makes its own (the parent's is kept, not freed); a context is renewed after
-    ``_CONTEXT_USES`` decisions.  Measured on the default spec's parts and tests/cases.py:
-    the same verdicts and models as with a context per decision."""
+    """A z3 context for one decision: a fresh one for every ``_CONTEXT_USES`` decisions (1).
+    Reusing one context for many decisions saves its creation (about 12 ms) but makes z3's
+    time depend on the history of the process: nlsat orders variables by the context's terms,
+    and ``reachability/reach3/invariance/closed`` of a test variant took 20 s after the
+    default spec's obligations had been decided in the same context, 0.2 s in a fresh one
+    (a premise that times out would be unknown, or a builder's question answered otherwise).
+    A forked child makes its own (the parent's is kept, not freed there)."""
     pid = os.getpid()
     if _SHARED["pid"] != pid or _SHARED["uses"] >= _CONTEXT_USES:
         if _SHARED["pid"] != pid and _SHARED["context"] is not None:

@@ -32,3 +32,12 @@ def test_infimum_and_validity():
         assert not queries.is_infimum(x > 0, x, sympy.Integer(-1))
         assert queries.valid(sympy.Implies(x > 1, x ** 2 > 1))
         assert not queries.valid(sympy.Implies(x > -1, x ** 2 > 1))
+
+
+def test_each_decision_gets_a_fresh_z3_context():
+    """z3's time depends on the context's history (nlsat's variable order): one premise took
+    20 s after other decisions in the same context, 0.2 s in a fresh one.  Every decision
+    therefore has a context of its own."""
+    from stationkeep_cli.backends.z3backend import shared_context
+    first, second = shared_context(), shared_context()
+    assert first is not second
