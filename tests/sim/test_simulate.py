@@ -54,16 +54,24 @@ def _start(model, text):
 
 
 _RUNS: dict = {}
-UNTIL = 40.0        # one horizon for the runs of this module, so that tests share them
+_SIMULATORS: dict = {}
+# one horizon for the runs of this module, so that tests share them: every start below reaches
+# R4 by t=12.5 and the attractor by t=18.1 (the spec's own 40 doubles the cost of each run)
+UNTIL = 25.0
 
 
 def _run(model, text, until=UNTIL, coordinates="polar"):
+    """One run, kept for the tests that read it; one Simulator per (horizon, coordinates)
+    (compiling its terms costs about as much as a run; plot reuses its simulators too)."""
     key = (text, until, coordinates)
     if key in _RUNS:
         return _RUNS[key]
-    watch, goal = watch_sets(model)
-    sim = Simulator(model, coordinates=coordinates, cartesian=cartesian_spec(model),
-                    watch=watch, options=SimOptions(until=until))
+    if (until, coordinates) not in _SIMULATORS:
+        watch, goal = watch_sets(model)
+        _SIMULATORS[until, coordinates] = goal, Simulator(
+            model, coordinates=coordinates, cartesian=cartesian_spec(model), watch=watch,
+            options=SimOptions(until=until))
+    goal, sim = _SIMULATORS[until, coordinates]
     _RUNS[key] = sim.run(_start(model, text)), goal
     return _RUNS[key]
 
@@ -126,11 +134,11 @@ def test_the_sliding_set_is_computed_from_the_fields(model):
 
 
 def test_phi_0_blows_up_in_polar_and_crosses_d_0_in_cartesian(model):
-    polar, _ = _run(model, "d=10, phi=0", until=20)
+    polar, _ = _run(model, "d=10, phi=0")
     assert polar.status == "blow-up"
     assert polar.t_end == pytest.approx(10.0, abs=1e-4)
     assert "singularity" in polar.message
-    cart, _ = _run(model, "d=10, phi=0", until=20, coordinates="cartesian")
+    cart, _ = _run(model, "d=10, phi=0", coordinates="cartesian")
     assert cart.status == "until"
     jump = [e for e in cart.events if e.kind == "jump"]
     assert len(jump) == 1 and jump[0].t == pytest.approx(10.0, abs=1e-3)
@@ -343,5 +351,5 @@ def test_membership_is_reported_with_its_tolerance(tmp_path, default_simulation)
 def test_near_the_origin_a_tolerance_relative_to_the_terms_keeps_r4_exact(model):
     """phi = 0 runs straight at the beacon: V = d^2 > 0 all the way (R4 is not entered
     although |V| < 1e-7 once d < 3e-4: the tolerance scales with the terms d^2, 2*d*h)."""
-    polar, _ = _run(model, "d=10, phi=0", until=20)
+    polar, _ = _run(model, "d=10, phi=0")
     assert polar.visits["R4"] == []
