@@ -41,8 +41,7 @@ def theorem_verdict(theorem, obligations, results):
 
 
 def run(model, prefix="reachability/"):
-    obs = [ob for ob in build_obligations(model) if ob.id.startswith(prefix)]
-    return {ob.id: (ob, Z3.check(ob, 30)) for ob in obs}
+    return {ob.id: (ob, Z3.check(ob, 30)) for ob in build_obligations(model, (prefix,))}
 
 
 def model_of(text, name="m.yaml"):
@@ -260,11 +259,21 @@ VARIANTS = [
 ]
 
 
+@pytest.fixture(scope="module")
+def false_variants():
+    """One spec with every false variant (each in its own lemma or the chain, so each premise
+    sees only its own change): one reachability build instead of one per variant."""
+    text = default_text()
+    for _what, old, new, _refuted in VARIANTS:
+        text = mutate(text, old, new)
+    model = model_of(text)
+    return {ob.id: (ob, Z3.check(ob, 30)) for ob in build_obligations(model)
+            if ob.id in {v[3] for v in VARIANTS}}
+
+
 @pytest.mark.parametrize("what, old, new, refuted", VARIANTS, ids=[v[0] for v in VARIANTS])
-def test_false_variant_is_refuted(what, old, new, refuted):
-    model = model_of(mutate(default_text(), old, new))
-    results = run(model, refuted.rsplit("/", 1)[0] + "/")
-    ob, r = results[refuted]
+def test_false_variant_is_refuted(false_variants, what, old, new, refuted):
+    ob, r = false_variants[refuted]
     assert r.verdict is Verdict.REFUTED, (what, r.reason)
     assert falsifies(ob, r.counterexample) is True
     cex = r.counterexample
@@ -293,10 +302,24 @@ def test_staging_left_through_the_domain_boundary_outside_the_target_is_rejected
 
 # -- options -----------------------------------------------------------------------------------
 
-def test_missing_epsilon_is_the_exact_infimum():
-    text = mutate(default_text(), "progress: d, epsilon: s/2}\n    reach2",
-                  "progress: d}\n    reach2")
-    model = model_of(text)
+MISSING_EPSILON_1 = ("progress: d, epsilon: s/2}\n    reach2", "progress: d}\n    reach2")
+MISSING_EPSILON_2 = ("progress: 7*pi/4 - phi, epsilon: 1/2}", "progress: 7*pi/4 - phi}")
+ABSTRACTED_TERMS_3 = ("to: d^2 + 2*d*h <= 0, progress: d,",
+                      "to: d^2 + 2*d*sin(phi) <= 0 & 1/d > 0, progress: d,")
+
+
+@pytest.fixture(scope="module")
+def true_variants():
+    """One spec with the true variants of the default, each in its own lemma: no epsilon in
+    reach1 and reach2, sin(phi) and 1/d in reach3's target (one reachability build)."""
+    text = default_text()
+    for old, new in (MISSING_EPSILON_1, MISSING_EPSILON_2, ABSTRACTED_TERMS_3):
+        text = mutate(text, old, new)
+    return model_of(text)
+
+
+def test_missing_epsilon_is_the_exact_infimum(true_variants):
+    model = true_variants
     results = run(model, "reachability/reach1/progress")
     ob, r = results["reachability/reach1/progress"]
     assert r.verdict is Verdict.PROVED
@@ -306,9 +329,8 @@ def test_missing_epsilon_is_the_exact_infimum():
     assert "sqrt(2)*d0" in theorems["reachability/reach1"].rule
 
 
-def test_missing_epsilon_with_angle_progress():
-    text = mutate(default_text(), "progress: 7*pi/4 - phi, epsilon: 1/2}", "progress: 7*pi/4 - phi}")
-    results = run(model_of(text), "reachability/reach2/progress")
+def test_missing_epsilon_with_angle_progress(true_variants):
+    results = run(true_variants, "reachability/reach2/progress")
     ob, r = results["reachability/reach2/progress"]
     assert r.verdict is Verdict.PROVED and "epsilon = 1/2" in ob.description
 
@@ -318,15 +340,17 @@ def test_staging_and_domain_overrides():
                   "to: d^2 + 2*d*h <= 0, progress: d, epsilon: s/2, "
                   "staging: s <= 2*g & h < 0 & d^2 + 2*d*h > 0 & d^2 + 2*d*h < 10, "
                   "domain: d > 0 & 2*g >= s & h <= 0}")
+    # in the same spec (one build), reach1 (same mode) gets a domain larger than the mode's
+    text = mutate(text, "progress: d, epsilon: s/2}\n    reach2",
+                  "progress: d, epsilon: s/2, domain: d > 0}\n    reach2")
     # the staging set adds V < 10, which X0 does not give: init must fail; the domain lifts
-    results = run(model_of(text), "reachability/reach3/")
+    model = model_of(text)
+    results = run(model, "reachability/reach3/")
     assert results["reachability/reach3/lift"][1].verdict is Verdict.PROVED
     assert results["reachability/reach3/init"][1].verdict is Verdict.REFUTED
     assert results["reachability/reach3/invariance/inward"][1].verdict is Verdict.PROVED
     # a domain larger than the mode's cannot be lifted to alpha
-    text = mutate(default_text(), "to: d^2 + 2*d*h <= 0, progress: d, epsilon: s/2}",
-                  "to: d^2 + 2*d*h <= 0, progress: d, epsilon: s/2, domain: d > 0}")
-    ob, r = run(model_of(text), "reachability/reach3/lift")["reachability/reach3/lift"]
+    ob, r = run(model, "reachability/reach1/lift")["reachability/reach1/lift"]
     assert r.verdict is Verdict.REFUTED and falsifies(ob, r.counterexample)
 
 
@@ -609,16 +633,14 @@ def test_existence_rules_on_small_fields(what, rhs, S, complete):
         assert proof.premises == () and proof.unbounded
 
 
-def test_abstracted_terms_in_reachability_formulas_are_their_variables(default):
+def test_abstracted_terms_in_reachability_formulas_are_their_variables(default, true_variants):
     """sin(phi) and 1/d in a lemma's formulas are h and e (as in the dynamics): the same
     obligations as the default's (those of the module's fixture: built once)."""
-    text = mutate(default_text(), "to: d^2 + 2*d*h <= 0, progress: d,",
-                  "to: d^2 + 2*d*sin(phi) <= 0 & 1/d > 0, progress: d,")
-    obs = {ob.id: ob for ob in build_obligations(model_of(text), ("reachability/reach3/init",))}
+    obs = {ob.id: ob for ob in build_obligations(true_variants, ("reachability/reach3/init",))}
     ref = {ob.id: (ob, r) for ob, r in zip(default[1], default[2])}
     ob = obs["reachability/reach3/init"]
     assert "sin" not in str(ob.formula) and "1/d" not in str(ob.formula)
-    e = model_of(text).symbols["e"]
+    e = true_variants.symbols["e"]
     assert e in ob.formula.free_symbols
     assert Z3.check(ob, 30).verdict is Verdict.PROVED
     assert ref["reachability/reach3/init"][1].verdict is Verdict.PROVED
