@@ -78,8 +78,9 @@ def test_the_default_panels_depend_on_what_the_spec_provides(tmp_path):
 
 @pytest.mark.parametrize("ext, magic", [(".svg", b"<?xml"), (".pdf", b"%PDF")])
 def test_vector_formats(tmp_path, ext, magic):
-    data, _ = _plot(tmp_path, "--what", "jaulin", name=f"f{ext}")
+    data, r = _plot(tmp_path, str(_rotation(tmp_path)), name=f"f{ext}")   # a small spec
     assert data.startswith(magic)
+    assert r.stdout.startswith(f"{tmp_path / f'f{ext}'}: invariants")
 
 
 @pytest.mark.parametrize("args, message", [
@@ -123,12 +124,15 @@ def test_areas_bracket_their_values():
 
 
 def test_areas_command(tmp_path):
-    r = CliRunner().invoke(cli, ["areas", "--depth", "5", "--json"])
+    r = CliRunner().invoke(cli, ["areas", "--depth", "3", "--json"])
     assert r.exit_code == 0, r.stderr
     data = json.loads(r.stdout)
     names = [a["name"] for a in data["areas"]]
     assert names == ["invariant station_keeping", "attractor", "jaulin", "R1", "R2", "R3", "R4"]
     assert data["window"] == {"phi": [0.0, 2 * math.pi], "d": [0.0, 8.0]}
+    assert data["window_source"] == "simulation.window"     # the spec gives it: not chosen
+    for a in data["areas"]:
+        assert a["enclosure"][0] <= a["area"] <= a["enclosure"][1]
     regions = sum(a["area"] for a in data["areas"] if a["name"].startswith("R"))
     assert regions == pytest.approx(data["window_area"], abs=1e-6)    # R1..R4 partition it
     spec = tmp_path / "bare.yaml"
@@ -192,8 +196,7 @@ def test_an_unbounded_invariant_takes_its_bounds_from_init(tmp_path):
                                                "--json"]).stdout)
     # x >= -1/2 (decided) and init's x <= 1/2 (decided); y only from init: [-1/2, 1/2]
     assert data["window"] == {"x": [-0.6, 0.6], "y": [-0.6, 0.6]}
-    r = CliRunner().invoke(cli, ["areas", "--depth", "2", "--json"])
-    assert json.loads(r.stdout)["window_source"] == "simulation.window"
+    # (a spec that gives simulation.window: test_areas_command)
 
 
 def test_plot_draws_a_circle_as_a_circle_and_notes_the_window(tmp_path):
