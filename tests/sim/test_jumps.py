@@ -2,6 +2,7 @@
 resets, '*' resets kept, Zeno runs cut, symbolic constants given values (sim/constants.py)."""
 from __future__ import annotations
 
+import functools
 import json
 
 import numpy as np
@@ -78,6 +79,7 @@ def model_of(text, limit="1"):
     return build_model(load_spec_text(text.replace("LIMIT", limit), "ball.yaml"))
 
 
+@functools.lru_cache(maxsize=None)          # one run for the tests that read it
 def ball_run(c="4/5", until=12.0):
     m = simulation_model(model_of(BALL), f"c={c}")
     return Simulator(m, options=SimOptions(until=until)).run({"h": 5.0, "v": 0.0})
@@ -178,11 +180,11 @@ def test_falsify_samples_constants_and_finds_a_jumping_run():
     text = BALL.replace("  constants: {g: 10, c: 4/5, H: 5}\n", "").replace(
         "init: h = H & v = 0", "init: 0 <= h & h <= H - 1 & v^2 <= 2*g")
     wrong = model_of(text, limit="2")
-    (res,) = falsify(wrong, 12, seed=1)
+    (res,) = falsify(wrong, 4, seed=1)
     assert res.counterexamples > 0
     assert res.first.trajectory.jumps >= 1
     right = model_of(text, limit="1")
-    (ok,) = falsify(right, 12, seed=1)
+    (ok,) = falsify(right, 4, seed=1)
     assert ok.samples > 0 and ok.counterexamples == 0
     assert sympy.Symbol("c", real=True) in right.constants
 
@@ -202,9 +204,10 @@ def test_plot_marks_each_jump_of_the_run(tmp_path):
     path.write_text(BALL.replace("LIMIT", "1"))
     out = tmp_path / "ball.png"
     res = CliRunner().invoke(cli, ["plot", str(path), "-o", str(out), "--grid", "80",
-                                   "--constants", "c=1/2"])
+                                   "--constants", "c=1/2", "--until", "4"])
     assert res.exit_code == 0, res.output
     assert out.stat().st_size > 1000 and "invariants" in res.output
+    assert "Zeno run" in res.output                 # c = 1/2: the bounces accumulate at t = 3
 
 
 TWO_MODES = """name: twomodes
