@@ -47,16 +47,25 @@ def test_a_false_claim_exits_1_with_its_counterexample(tmp_path):
     assert data["summary"]["claims"]["false"] == 1
 
 
+# a rotation with two true claims: p's invariant is not inductive and does not imply its post
+# (not proved, two failing premises named), q's is the circle (proved)
+ROTATION = ("name: rot\nvariables: {x: {}, y: {}}\ndynamics: {x: -y, y: x}\n"
+            "modes: {m: {control: {}, domain: 'true'}}\nsafety:\n"
+            "  p: {init: x = 1 & y = 0, invariant: x <= 2, post: x^2 + y^2 <= 1}\n"
+            "  q: {init: x = 1 & y = 0, invariant: x^2 + y^2 <= 1, post: x <= 1}\n")
+
+
 def test_not_proved_is_exit_1_and_names_the_failing_premise(tmp_path):
     # one run for the text report and the JUnit file (a not-proved claim costs its refutation
-    # searches: seconds; the search in mode proportional runs to the time limit, unknown, while
-    # every other premise takes well under a second: --timeout 2)
-    spec = write(tmp_path, mutate(default_text(), "invariant: d^2 + 2*d*h <= 0", "invariant: d <= 2"))
+    # searches, up to the time limit, while every other premise takes well under a second:
+    # --timeout 1); a two-variable system, where those searches are cheap
+    spec = write(tmp_path, ROTATION)
     out = tmp_path / "report.xml"
-    r = run("check", str(spec), "--junit", str(out), "--timeout", "2", *SPINE)
+    r = run("check", str(spec), "--junit", str(out), "--timeout", "1")
     assert r.exit_code == 1
-    assert "NOT PROVED  safety/station_keeping" in r.output
-    assert "safety/station_keeping/post fails at" in r.output
+    assert "NOT PROVED  safety/p" in r.output and "PROVED      safety/q" in r.output
+    assert "safety/p/post fails at" in r.output and "safety/p/m/dI/step fails at" in r.output
+    assert "FALSE" not in r.output
     _junit_one_case_per_claim(out)
 
 
@@ -80,14 +89,15 @@ def _junit_one_case_per_claim(out):
     """The JUnit file of the run above: one test case per claim, the failed obligation."""
     root = ET.parse(out).getroot()
     cases = root.findall(".//testcase")
-    assert [c.get("name") for c in cases] == ["abstraction", "coherence", "safety/station_keeping"]
-    assert [c.find("failure") is not None for c in cases] == [False, False, True]
-    props = {p.get("name"): p.get("value") for p in cases[2].iter("property")}
-    assert props["obligation safety/station_keeping/post"] == "failed"
+    assert [c.get("name") for c in cases] == ["safety/p", "safety/q"]
+    assert [c.find("failure") is not None for c in cases] == [True, False]
+    props = {p.get("name"): p.get("value") for p in cases[0].iter("property")}
+    assert props["obligation safety/p/post"] == "failed"
 
 
-def test_only_that_matches_nothing_is_exit_2():
-    r = CliRunner().invoke(cli, ["check", "--only", "safty/"])
+def test_only_that_matches_nothing_is_exit_2(tmp_path):
+    # a small spec: naming its claims needs no reachability build (the default's takes seconds)
+    r = CliRunner().invoke(cli, ["check", str(write(tmp_path, ROTATION)), "--only", "safty/"])
     assert r.exit_code == 2
     assert "no claim matches" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
