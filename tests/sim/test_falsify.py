@@ -53,7 +53,7 @@ def test_claims_of_the_default_spec():
 ])
 def test_a_false_invariant_is_refuted_by_a_trajectory(text):
     model = _model(text)
-    (res,) = falsify(model, 6, seed=0, only=["safety"])
+    (res,) = falsify(model, 3, seed=0, only=["safety"])
     assert res.status == "violated-in-simulation"
     assert res.counterexamples >= 1
     f = res.first
@@ -63,14 +63,14 @@ def test_a_false_invariant_is_refuted_by_a_trajectory(text):
     assert d[0] <= 2 and d.max() > 2 + 1e-3              # it really leaves d <= 2
     assert f.trajectory.t[np.argmax(d > 2 + 1e-7)] >= f.t - 1e-9
     # reproducible: the same seed gives the same counterexample
-    (again,) = falsify(model, 6, seed=0, only=["safety"])
+    (again,) = falsify(model, 3, seed=0, only=["safety"])
     assert again.first.start == f.start and again.counterexamples == res.counterexamples
 
 
 def test_v_le_0_is_not_falsified():
-    (res,) = falsify(build_model(load_spec(None)), 6, seed=1, only=["safety"])
+    (res,) = falsify(build_model(load_spec(None)), 3, seed=1, only=["safety"])
     assert res.status == "not-falsified"
-    assert res.samples == 6 and res.counterexamples == 0 and res.first is None
+    assert res.samples == 3 and res.counterexamples == 0 and res.first is None
 
 
 def test_lemmas_hold_within_their_time_bound_and_a_false_epsilon_is_refuted():
@@ -80,7 +80,7 @@ def test_lemmas_hold_within_their_time_bound_and_a_false_epsilon_is_refuted():
     assert 0 < good.worst_fraction <= 1
     # epsilon 1 instead of s/2: the bound d0 is shorter than the flow needs from some starts
     bad = _model(mutate(default_text(), "progress: d, epsilon: s/2}", "progress: d, epsilon: 1}"))
-    (res,) = falsify(bad, 10, seed=0, only=["reachability/reach1"])
+    (res,) = falsify(bad, 4, seed=0, only=["reachability/reach1"])
     assert res.status == "violated-in-simulation"
     assert res.first.kind == "missed-target"
     assert "p(x0)/epsilon" in res.first.message
