@@ -239,13 +239,16 @@ def test_the_issue_example_is_false_with_its_run(tmp_path):
     # issue 10: x = 0 -> [{x' = 1}] x <= 1 was "unsupported", exit 0
     text = ('ArchiveEntry "issue"\nProgramVariables Real x; End.\n'
             "Problem x = 0 -> [{x' = 1}] x <= 1 End.\nEnd.\n")
-    (o,), _ = check_imported(convert_archive(text, "i.kyx"), jobs=1, timeout=10)
-    assert o.verdict == "false", o.reason
-    assert o.counterexample == {"x": "0"} and o.time == "2"
-    r = run("check-kyx", str(write(tmp_path, text)), "-j", "1")
+    path = write(tmp_path, text)
+    r = run("check-kyx", str(path), "-j", "1")
     assert r.exit_code == 1
     assert "FALSE" in r.output and "initial state: x=0" in r.output and "t = 2" in r.output
     assert "0 proved, 1 false, 0 not proved, 0 unknown, 0 unsupported" in r.output
+    # the same outcome as JSON (the entry cache answers: decided once)
+    r = run("check-kyx", str(path), "-j", "1", "--json")
+    (o,) = json.loads(r.stdout)["entries"]
+    assert r.exit_code == 1 and o["verdict"] == "false", o["reason"]
+    assert o["counterexample"] == {"x": "0"} and o["time"] == "2"
 
 
 def test_a_run_that_must_leave_the_domain_is_no_counterexample():
