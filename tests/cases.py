@@ -226,6 +226,24 @@ CASES += [
 
 KINDS = sorted({c.kind for c in CASES})
 
+# -- cases the costly backends (a process per decision: cvc5, QEPCAD B; ~0.1 s each) decide only
+# in the slow run (``pytest -m slow``); z3 decides every case in the default run.  Each is true,
+# or false at a rational point, on the same path as a case of its kind and premise that stays in
+# the default run on every backend; every case false only at an irrational point or by a
+# constant's defining facts, and the cvc5 regressions, stay there too (tests/soundness checks
+# that the default run keeps a true and a false case of every kind and premise).
+SLOW_ON_COSTLY_BACKENDS = frozenset({
+    # true, beside a true case of the same kind and premise
+    "abstraction-h", "coverage-regions", "coverage-sectors", "darboux-coherent",
+    "di-constant-sign", "di-contracting-disc", "di-irrational-ok", "di-proportional-step",
+    "di-strict-positive", "sp-domain-ok", "impl-boundary-ok", "impl-init", "lzz-cone-right",
+    "lzz-disc-rotation", "sp-progress-constant", "sp-progress-ok",
+    # false at a rational point, beside a false case of the same kind and premise
+    "di-strict-boundary", "sp-domain-boundary", "impl-boundary", "sp-entry-boundary",
+    "impl-measure-zero-3d", "coverage-point-missed", "handover-closed-d", "darboux-square",
+    "lzz-cone-leaves", "sp-progress-boundary", "jump-any-value",
+})
+
 
 # -- whole invariance questions: I & Q -> [x' = f & Q] I, decided by proof search --------------------
 @dataclass(frozen=True)
@@ -259,6 +277,9 @@ INVARIANCE_CASES = [
     InvarianceCase("lv-shifted", {"x": "x*(1 - y)", "y": "y*(x - 1)"}, "x > 0 & y > 1", False,
                    note="y falls below 1 where x < 1"),
 ]
+
+# proved by dI, as cut-needed's two parts are: on the costly backends only in the slow run
+SLOW_INVARIANCE_ON_COSTLY_BACKENDS = frozenset({"rotation-disc", "barrier"})
 
 
 # -- specs whose claims must never be reported proved (issue 15) --------------------------------

@@ -11,13 +11,14 @@ import time
 import pytest
 import sympy
 
-from cases import CASES, INVARIANCE_CASES, KINDS, Case
+from cases import (CASES, INVARIANCE_CASES, KINDS, SLOW_INVARIANCE_ON_COSTLY_BACKENDS,
+                   SLOW_ON_COSTLY_BACKENDS, Case)
 from stationkeep_cli.backends import REGISTRY
 from stationkeep_cli.backends.base import Result, Verdict, falsifies
 from stationkeep_cli.backends.discharge import combine, discharge
 from stationkeep_cli.obligation import Obligation, Provenance
 
-from .conftest import installed_backends
+from .conftest import COSTLY, backend_params, installed_backends
 
 TIMEOUT_S = 20.0
 x, y, z, w, u, v = sympy.symbols("x y z w u v", real=True)
@@ -61,6 +62,25 @@ def test_the_table_covers_every_kind():
     assert len({c.name for c in CASES}) == len(CASES)
 
 
+def test_the_default_run_keeps_every_kind_on_every_backend():
+    """The cases the costly backends leave to the slow run leave a true and a false case of
+    every kind and premise (and every irrational one) in the default run."""
+    names = {c.name for c in CASES}
+    assert SLOW_ON_COSTLY_BACKENDS <= names
+    assert SLOW_INVARIANCE_ON_COSTLY_BACKENDS <= {c.name for c in INVARIANCE_CASES}
+    kept = [c for c in CASES if c.name not in SLOW_ON_COSTLY_BACKENDS]
+    for kind in KINDS:
+        assert {c.valid for c in kept if c.kind == kind} == {True, False}, kind
+    for premise in ("sp-progress", "sp-entry", "lzz", "sp-domain", "coverage", "handover",
+                    "impl-nullification", "jump-bounce"):
+        assert {c.valid for c in kept if c.name.startswith(premise)} >= {False}, premise
+    assert set(IRRATIONAL) <= {c.name for c in kept}
+    kept_inv = [c for c in INVARIANCE_CASES if c.name not in SLOW_INVARIANCE_ON_COSTLY_BACKENDS]
+    assert {c.valid for c in kept_inv} == {True, False}
+    assert all(c.name not in SLOW_INVARIANCE_ON_COSTLY_BACKENDS
+               for c in INVARIANCE_CASES if not c.valid)
+
+
 _RESULTS: dict = {}   # (backend, case) -> Result: each case runs once per backend per session
 
 
@@ -71,7 +91,15 @@ def _result(name: str, case: Case) -> Result:
     return _RESULTS[key]
 
 
-@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def _default_backends(case: Case) -> list[str]:
+    """The installed backends that decide ``case`` in the default run."""
+    return [n for n in installed_backends()
+            if not (n in COSTLY and case.name in SLOW_ON_COSTLY_BACKENDS)]
+
+
+@pytest.mark.parametrize("backend, case", backend_params(
+    CASES, slow_on_costly=lambda c: c.name in SLOW_ON_COSTLY_BACKENDS,
+    ids=[c.name for c in CASES]), indirect=["backend"])
 def test_case(backend, case):
     _assert_sound(case, case.obligation(), _result(backend.name, case))
 
@@ -79,7 +107,7 @@ def test_case(backend, case):
 @pytest.mark.parametrize("case", [c for c in CASES if not c.valid],
                          ids=[c.name for c in CASES if not c.valid])
 def test_every_false_claim_is_refuted_by_some_backend(case):
-    names = installed_backends()
+    names = _default_backends(case)     # the others' verdicts: test_case, in the slow run
     if not names:
         pytest.skip("no backend installed")
     ob = case.obligation()
@@ -117,10 +145,12 @@ def test_irrational_counterexamples_are_exact(backend, name):
     assert falsifies(ob, vals) is True     # True: the state falsifies ob
 
 
+@pytest.mark.parametrize("backend", backend_params(slow_on_costly=lambda _: True),
+                         indirect=True)
 def test_default_spec_spine_is_proved(backend):
     """The default spec's safety, coherence and abstraction claims by proof search on each
     backend (the reachability ones include LZZ conditions of degree 10 in 5 variables: QEPCAD and
-    cvc5 time out on some)."""
+    cvc5 time out on some).  About 25 decisions: on the costly backends in the slow run only."""
     from stationkeep_cli.commands.support import load_model
     from stationkeep_cli.prove.claims import ClaimVerdict
     from stationkeep_cli.prove.plans import drive
@@ -155,7 +185,7 @@ SLOW = sympy.Implies(sympy.And(x**2 + y**2 + z**2 + w**2 + u**2 + v**2 <= 1, x*y
 
 
 def test_a_timeout_is_unknown(backend):
-    limit = 1.0
+    limit = 0.3         # QEPCAD B's own limit is in whole seconds: 1 s
     start = time.perf_counter()
     r = backend.check(_ob(SLOW, name="slow"), limit)
     took = time.perf_counter() - start
@@ -214,7 +244,9 @@ class _OneBackend:
         return [self.backend.check(ob, TIMEOUT_S) for ob in obligations]
 
 
-@pytest.mark.parametrize("case", INVARIANCE_CASES, ids=[c.name for c in INVARIANCE_CASES])
+@pytest.mark.parametrize("backend, case", backend_params(
+    INVARIANCE_CASES, slow_on_costly=lambda c: c.name in SLOW_INVARIANCE_ON_COSTLY_BACKENDS,
+    ids=[c.name for c in INVARIANCE_CASES]), indirect=["backend"])
 def test_invariance_case(backend, case):
     from stationkeep_cli.obligation import Provenance
     from stationkeep_cli.prove.invariance import ODE, invariance_plan
