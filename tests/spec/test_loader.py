@@ -144,7 +144,9 @@ def test_harmless_aliases_still_work():
 
 def test_deep_nesting_is_refused_cleanly():
     from stationkeep_cli.spec.loader import MAX_SPEC_DEPTH
-    for depth in (MAX_SPEC_DEPTH + 1, 5000):     # 5000: deeper than PyYAML's recursion
+    # 600: deeper than PyYAML's recursion (its composer takes two frames a level: 1200 frames
+    # over Python's limit of 1000; 5000 levels cost 1.5 s and test nothing more)
+    for depth in (MAX_SPEC_DEPTH + 1, 600):
         with pytest.raises(SpecError, match=r"^n\.yaml:1: error: YAML nested too deeply"):
             load_spec_text("a: " + "[" * depth + "]" * depth + "\n", "n.yaml")
     load_spec_text("a: " + "[" * 10 + "]" * 10 + "\n", "n.yaml")     # not an error here
