@@ -139,7 +139,7 @@ def test_the_harness_bounds_the_time_of_an_input():
 
 # -- short profile (default run) ------------------------------------------------------------------
 
-@_settings(40, derandomize=True)
+@_settings(20, derandomize=True)      # 50 ms an input (a model built); the long profile: 200
 @given(text=F.spec_inputs(SPEC_SEEDS))
 def test_fuzz_spec_front_end(worker, text):
     _run(worker, "frontend", text, ".yaml")
