@@ -24,6 +24,8 @@ CTX = FormulaContext(symbols=SYMS, what="formula")
 # no deadline: a per-example time limit is a wall-time assertion (it fails on a loaded machine)
 SETTINGS = settings(max_examples=100, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])
+# the round trips in the default run (a formula's costs 25 ms: sympy builds and compares it)
+ROUND_TRIP = settings(SETTINGS, max_examples=50)
 # the long run of the round trips (marked slow: .ci/run), random rather than derandomized
 LONG_SETTINGS = settings(max_examples=600, deadline=None, derandomize=False,
                          suppress_health_check=[HealthCheck.too_slow])
@@ -97,7 +99,7 @@ def _canon(f):
     return f
 
 
-@SETTINGS
+@ROUND_TRIP
 @given(terms)
 def test_terms_print_and_reparse_to_themselves(t):
     _term_round_trip(t)
@@ -117,7 +119,7 @@ def _term_round_trip(t):
     assert to_infix(back) == text or parse_term(to_infix(back), CTX) == back, text
 
 
-@SETTINGS
+@ROUND_TRIP
 @given(formulas)
 def test_formulas_print_and_reparse_to_themselves(f):
     _formula_round_trip(f)
