@@ -319,85 +319,122 @@ def left():
     return out
 
 
-scenario = sys.argv[1]
-t0 = time.monotonic()
-verdict = None
-if scenario == "qepcad-backend":
-    from stationkeep_cli.backends.qepcad import QepcadBackend
-    verdict = str(QepcadBackend().check(ob(HARD_QEPCAD), 1).verdict)
-elif scenario == "cvc5-backend":
-    from stationkeep_cli.backends.cvc5backend import Cvc5Backend
-    verdict = str(Cvc5Backend().check(ob(DEGREE_40), 1).verdict)
-elif scenario in ("qepcad", "auto"):
-    f = HARD_QEPCAD if scenario == "qepcad" else DEGREE_40
-    with Decider(scenario, timeout_s=1, cache=False) as d:
-        verdict = str(d.decide([ob(f)])[0].verdict)
-elif scenario == "interrupt":
-    def ctrl_c(signum, frame):
-        global t_int
-        t_int = time.monotonic()
-        raise KeyboardInterrupt
-    signal.signal(signal.SIGALRM, ctrl_c)
-    d = Decider("auto", timeout_s=60, jobs=2, cache=False)
-    signal.setitimer(signal.ITIMER_REAL, 1.5)
-    try:
-        d.decide([ob(DEGREE_40), ob(DEGREE_40_B)])
-        verdict = "returned"
-    except KeyboardInterrupt:
-        verdict = "interrupted"
-        t0 = t_int
-print(json.dumps({"verdict": verdict, "elapsed": time.monotonic() - t0, "left": left()}))
+def run(scenario):     # (verdict, the time the deadline or Ctrl-C started counting)
+    t0 = time.monotonic()
+    verdict = None
+    if scenario == "qepcad-backend":
+        from stationkeep_cli.backends.qepcad import QepcadBackend
+        verdict = str(QepcadBackend().check(ob(HARD_QEPCAD), 1).verdict)
+    elif scenario == "cvc5-backend":
+        from stationkeep_cli.backends.cvc5backend import Cvc5Backend
+        verdict = str(Cvc5Backend().check(ob(DEGREE_40), 1).verdict)
+    elif scenario in ("qepcad", "auto"):
+        f = HARD_QEPCAD if scenario == "qepcad" else DEGREE_40
+        with Decider(scenario, timeout_s=1, cache=False) as d:
+            verdict = str(d.decide([ob(f)])[0].verdict)
+    elif scenario == "interrupt":
+        interrupted = []
+        def ctrl_c(signum, frame):
+            interrupted.append(time.monotonic())
+            raise KeyboardInterrupt
+        signal.signal(signal.SIGALRM, ctrl_c)
+        d = Decider("auto", timeout_s=60, jobs=2, cache=False)
+        signal.setitimer(signal.ITIMER_REAL, 1.5)
+        try:
+            d.decide([ob(DEGREE_40), ob(DEGREE_40_B)])
+            verdict = "returned"
+        except KeyboardInterrupt:
+            verdict = "interrupted"
+            t0 = interrupted[0]
+    return verdict, t0
+
+
+for k, scenario in enumerate(sys.argv[1:]):
+    if k:
+        sys.stdin.readline()        # the watcher's go: what it sees from now on is this one's
+    verdict, t0 = run(scenario)
+    print("probe " + json.dumps({"scenario": scenario, "verdict": verdict,
+                                 "elapsed": time.monotonic() - t0, "left": left()}), flush=True)
 """
 
 
-def _probe(scenario: str) -> tuple[dict, set]:
-    """Run a scenario in a child Python (a subreaper), watching its process tree."""
+def _probe(*scenarios: str) -> dict[str, tuple[dict, set]]:
+    """Run the scenarios one after another in one child Python (a subreaper; its start-up and
+    imports, ~1.5 s, paid once), watching its process tree: scenario -> (its answer, the names
+    of the processes seen while it ran).  The child starts each next scenario only on the
+    watcher's go, given once the answer of the one before is in."""
+    import queue
+    import threading
+
     from stationkeep_cli.backends.procs import descendants
-    proc = subprocess.Popen([sys.executable, "-c", PROBE, scenario], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, cwd=Path(__file__).resolve().parents[2])
-    seen: set = set()
+    proc = subprocess.Popen([sys.executable, "-c", PROBE, *scenarios], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=Path(__file__).resolve().parents[2])
+    lines: queue.Queue = queue.Queue()
+    reader = threading.Thread(target=lambda: [lines.put(ln) for ln in proc.stdout], daemon=True)
+    reader.start()
+    answers: list = []
+    seen: list = [set() for _ in scenarios]
+
+    def read_answers():
+        while True:
+            try:
+                line = lines.get_nowait()
+            except queue.Empty:
+                return
+            if line.startswith("probe "):
+                answers.append(json.loads(line[len("probe "):]))
+                if len(answers) < len(scenarios):
+                    proc.stdin.write("go\n")
+                    proc.stdin.flush()
+
     while proc.poll() is None:
+        now = seen[min(len(answers), len(scenarios) - 1)]
         for p in descendants(proc.pid):
             try:
-                seen.add(Path(f"/proc/{p}/comm").read_text().strip())
+                now.add(Path(f"/proc/{p}/comm").read_text().strip())
             except OSError:
                 pass
+        read_answers()
         time.sleep(0.05)
-    out, err = proc.communicate()
+    reader.join(timeout=10)
+    read_answers()
+    err = proc.stderr.read()
+    proc.stdin.close()
     assert proc.returncode == 0, err
-    return json.loads(out.strip().splitlines()[-1]), seen
+    assert [a["scenario"] for a in answers] == list(scenarios), (answers, err)
+    return {a["scenario"]: (a, names) for a, names in zip(answers, seen)}
 
 
-def test_a_deadline_is_honoured_and_nothing_is_left():
-    res, _seen = _probe("auto")
+def test_deadlines_and_ctrl_c_leave_no_process_behind():
+    """A deadline is honoured (the Decider in auto mode; cvc5 and its solver child), Ctrl-C
+    kills every worker at once, and nothing is left, in one probe (issue 10 section 3)."""
+    scenarios = ["auto"] + (["cvc5-backend"] if "cvc5" in INSTALLED else []) + ["interrupt"]
+    out = _probe(*scenarios)
+    res, _seen = out["auto"]
     assert res["verdict"] == "unknown"
     assert res["elapsed"] < 1 + decide.GRACE_S + 6       # a generous bound: a loaded machine
     assert res["left"] == []
-
-
-@pytest.mark.parametrize("scenario", ["qepcad-backend", "qepcad"])
-def test_qepcad_and_its_singular_helpers_die_at_the_deadline(scenario):
-    """Issue 11 item 7: QEPCAD B starts Singular in a session of its own; nothing may survive."""
-    _need("qepcad")
-    res, seen = _probe(scenario)
-    assert "qepcad" in seen                              # it did run
-    assert res["verdict"] == "unknown"
-    assert res["left"] == [], (res, seen)
-
-
-def test_cvc5_and_its_solver_child_die_at_the_deadline():
-    _need("cvc5")
-    res, seen = _probe("cvc5-backend")
-    assert res["verdict"] == "unknown"
-    assert res["elapsed"] < 1 + 6
-    assert res["left"] == [], (res, seen)
-
-
-def test_ctrl_c_kills_every_worker_at_once():
-    res, seen = _probe("interrupt")
+    if "cvc5" in INSTALLED:
+        res, seen = out["cvc5-backend"]
+        assert res["verdict"] == "unknown"
+        assert res["elapsed"] < 1 + 6
+        assert res["left"] == [], (res, seen)
+    res, seen = out["interrupt"]
     assert res["verdict"] == "interrupted"
     assert res["elapsed"] < 3                            # 'at once', with a loaded machine
     assert res["left"] == [], (res, seen)
+
+
+def test_qepcad_and_its_singular_helpers_die_at_the_deadline():
+    """Issue 11 item 7: QEPCAD B starts Singular in a session of its own; nothing may survive,
+    whether the backend is called alone or through the Decider."""
+    _need("qepcad")
+    out = _probe("qepcad-backend", "qepcad")
+    for scenario, (res, seen) in out.items():
+        assert "qepcad" in seen, (scenario, seen)        # it did run
+        assert res["verdict"] == "unknown", scenario
+        assert res["left"] == [], (scenario, res, seen)
 
 
 def test_close_is_idempotent_and_kills_the_workers():
