@@ -86,7 +86,11 @@ def test_a_run_that_must_leave_the_domain_does_not_count():
 @pytest.mark.parametrize("field,start,domain,post", [
     ({x: sympy.Integer(1)}, x >= 0, sympy.true, x >= 0),
     ({x: v, v: -g}, sympy.And(sympy.Eq(v, 0), g > 0, x <= 5), sympy.true, x <= 5),
-    ({x: -y, y: x}, sympy.Eq(x ** 2 + y ** 2, 1), sympy.true, x ** 2 + y ** 2 <= 1),
+    # from a state on the boundary of post (3/5, 4/5 on the unit circle: a whole circle as start
+    # costs the sampler ~1 s of factoring for its few rational points)
+    ({x: -y, y: x},
+     sympy.And(sympy.Eq(x, sympy.Rational(3, 5)), sympy.Eq(y, sympy.Rational(4, 5))),
+     sympy.true, x ** 2 + y ** 2 <= 1),
     ({x: x ** 2 - x}, sympy.And(x >= 0, x <= sympy.Rational(1, 2)), sympy.true, x <= 1),
 ])
 def test_true_claims_give_none(field, start, domain, post):
