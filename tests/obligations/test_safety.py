@@ -140,8 +140,9 @@ def test_lzz_method_on_a_false_invariant_names_a_leaving_state():
     text = mutate(default_text(), "    post: d^2 + 2*d*h <= 0", "    post: d^2 + 2*d*h <= 0\n    method: lzz")
     text = mutate(text, "control: {u: 1}", "control: {u: 2}")
     # (LZZ's inward condition in the proportional mode takes z3 longer than 20 s: unknown there,
-    # which does not matter -- the turn mode shows the claim false)
-    c = claims(text, ("safety/",), timeout_s=3)["safety/station_keeping"]
+    # which does not matter -- the turn mode shows the claim false; every other obligation
+    # takes z3 under 0.1 s, so a 1 s limit only cuts the one the test does not need)
+    c = claims(text, ("safety/",), timeout_s=1)["safety/station_keeping"]
     assert c.verdict is ClaimVerdict.FALSE      # and the claim itself is false (see test_check)
     left = c.proofs["turn"].left_at
     assert left.obligation.id == "safety/station_keeping/turn/lzz/inward"
