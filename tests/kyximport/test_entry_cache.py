@@ -4,6 +4,7 @@ decided once -- and a false entry stays false, a forged record is never trusted.
 from __future__ import annotations
 
 import json
+import shutil
 
 import pytest
 
@@ -36,9 +37,23 @@ def _run(tmp_path, text, cache):
     return {o.entry: o for o in rep.outcomes}
 
 
-def test_a_rerun_keeps_every_verdict_and_decides_nothing(tmp_path):
-    cache = EntryCache(tmp_path / "c", "salt")
-    first = _run(tmp_path, ARCHIVE, cache)
+@pytest.fixture(scope="module")
+def first_run(tmp_path_factory):
+    """The archive decided once, into a cache folder of its own (seconds): its outcomes and the
+    folder, which each test copies (the tests change their copy)."""
+    folder = tmp_path_factory.mktemp("first-run")
+    return _run(folder, ARCHIVE, EntryCache(folder / "c", "salt")), folder / "c"
+
+
+def kept(tmp_path, first_run) -> EntryCache:
+    """A cache holding what the first run kept (a copy: as if this test had run it)."""
+    shutil.copytree(first_run[1], tmp_path / "c")
+    return EntryCache(tmp_path / "c", "salt")
+
+
+def test_a_rerun_keeps_every_verdict_and_decides_nothing(tmp_path, first_run):
+    cache = kept(tmp_path, first_run)
+    first = first_run[0]
     verdicts = {k: o.verdict for k, o in first.items()}
     assert verdicts["Rotation keeps the circle"] == "proved"
     assert verdicts["False at the start"] == "false"
@@ -51,9 +66,8 @@ def test_a_rerun_keeps_every_verdict_and_decides_nothing(tmp_path):
     assert [o.index for o in again.values()] == [0, 1, 2]
 
 
-def test_another_salt_or_a_changed_entry_is_decided_again(tmp_path):
-    cache = EntryCache(tmp_path / "c", "salt")
-    _run(tmp_path, ARCHIVE, cache)
+def test_another_salt_or_a_changed_entry_is_decided_again(tmp_path, first_run):
+    cache = kept(tmp_path, first_run)
     other = _run(tmp_path, ARCHIVE, EntryCache(tmp_path / "c", "other options"))
     assert not any(o.cached for o in other.values())
     # the circle of radius 1 becomes a false claim: the kept "proved" must not be used
@@ -64,9 +78,8 @@ def test_another_salt_or_a_changed_entry_is_decided_again(tmp_path):
     assert out["False at the start"].cached
 
 
-def test_the_same_problem_under_another_name_is_decided_once(tmp_path):
-    cache = EntryCache(tmp_path / "c", "salt")
-    _run(tmp_path, ARCHIVE, cache)
+def test_the_same_problem_under_another_name_is_decided_once(tmp_path, first_run):
+    cache = kept(tmp_path, first_run)
     renamed = ARCHIVE.replace("Rotation keeps the circle", "Benchmarks/Rotation")
     out = _run(tmp_path, renamed, cache)
     rot = out["Benchmarks/Rotation"]
@@ -79,9 +92,8 @@ def test_the_same_problem_under_another_name_is_decided_once(tmp_path):
     assert text_keys(ARCHIVE, "s")[1] != text_keys(renamed, "s")[1]
 
 
-def test_a_damaged_record_is_a_miss(tmp_path):
-    cache = EntryCache(tmp_path / "c", "salt")
-    _run(tmp_path, ARCHIVE, cache)
+def test_a_damaged_record_is_a_miss(tmp_path, first_run):
+    cache = kept(tmp_path, first_run)
     for p in (tmp_path / "c").rglob("*.json"):
         rec = json.loads(p.read_text())
         if rec["outcome"]["verdict"] == "false":
