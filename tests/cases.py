@@ -423,6 +423,7 @@ class GenerationCase:
     domain: str = "true"
     found: bool = True
     expect: str = ""
+    stage: str = ""             # the one stage whose candidate, ``expect`` alone, closes it
     note: str = ""
 
     def parsed(self):
@@ -433,7 +434,7 @@ class GenerationCase:
 
 GENERATION_CASES = [
     GenerationCase("rotation-first-integral", {"x": "-y", "y": "x"}, "x = 1 & y = 0", "x <= 1",
-                   True, expect="x^2 + y^2 <= 1",
+                   True, expect="x^2 + y^2 <= 1", stage="integrals",
                    note="post is not inductive; the level set of x^2 + y^2 through init is"),
     GenerationCase("lotka-volterra-darboux", {"x": "x*(1 - y)", "y": "y*(x - 1)"},
                    "x = 1 & y = 2", "x > 0", True, note="post itself, by Darboux"),

@@ -47,13 +47,9 @@ def test_generation_case(run_plan, case):
         assert out.conjuncts and all(c.proofs for c in out.conjuncts)
         if case.expect:
             assert parse_formula(case.expect, CTX) in out.parts, out.parts
-
-
-def test_rotation_level_set_of_the_first_integral(run_plan):
-    out = run_plan(generation_plan(problem(ROTATION, "x = 1 & y = 0", "x <= 1"), degree=2))
-    assert out.closed
-    assert out.parts == (sympy.Le(x ** 2 + y ** 2, 1, evaluate=False),)
-    assert out.conjuncts[0].stage == "integrals"
+        if case.stage:      # the later stages (sos among them) never run: the same with all
+            assert out.parts == (parse_formula(case.expect, CTX),), out.parts
+            assert [c.stage for c in out.conjuncts] == [case.stage]
 
 
 def test_a_wrong_rounded_certificate_is_discarded(run_plan):
