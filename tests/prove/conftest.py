@@ -25,3 +25,14 @@ class InProcessZ3:
 def run_plan():
     decider = InProcessZ3()
     return lambda plan: drive(plan, decider)
+
+
+@pytest.fixture(scope="session")
+def default_safety_claims():
+    """The default spec's safety claim and the claims it rests on (abstraction, coherence) by
+    proof search, once per test process, for the tests that only read them: claim id -> claim."""
+    from stationkeep_cli.prove.spec_claims import model_plan
+    from stationkeep_cli.spec.loader import load_spec
+    from stationkeep_cli.spec.model import build_model
+    model = build_model(load_spec(None))
+    return model, {c.id: c for c in drive(model_plan(model, ("safety/",)), InProcessZ3())}

@@ -36,8 +36,8 @@ def claims_of(run_plan, text, only=()):
     return model, {c.id: c for c in run_plan(model_plan(model, only))}
 
 
-def test_default_spine_is_proved_with_the_papers_rules(run_plan):
-    model, claims = claims_of(run_plan, default_text(), ("safety/",))
+def test_default_spine_is_proved_with_the_papers_rules(default_safety_claims):
+    model, claims = default_safety_claims
     assert set(claims) == {"abstraction", "coherence", "safety/station_keeping"}
     assert all(c.verdict is ClaimVerdict.PROVED for c in claims.values())
     safety = claims["safety/station_keeping"]

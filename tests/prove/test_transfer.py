@@ -19,8 +19,8 @@ def claims_of(run_plan, text, only=("safety/",)):
     return {c.id: c for c in run_plan(model_plan(model, only))}
 
 
-def test_the_default_safety_claim_transfers(run_plan):
-    claims = claims_of(run_plan, default_text())
+def test_the_default_safety_claim_transfers(default_safety_claims):
+    _model, claims = default_safety_claims
     c = claims["safety/station_keeping"]
     assert c.verdict is ClaimVerdict.PROVED and not c.assumptions
     (note,) = c.notes
