@@ -265,20 +265,21 @@ def test_violated_in_simulation_is_not_proved_never_false(tmp_path):
             'ArchiveEntry "true one"\nProgramVariables Real x; End.\n'
             "Problem x = 1 -> [{x' = x^2}] x >= 1 End.\nEnd.\n")
     # a generous limit: the simulation must not be cut short on a loaded machine
-    out = by_entry(check_imported(convert_archive(text, "s.kyx"), jobs=2, timeout=30)[0])
-    o = out["blow-up"]
-    assert o.verdict == "not_proved", o.reason
-    assert "violated in simulation" in o.reason and o.time is None
-    assert o.trajectory and o.trajectory[0][0] == 0 and o.trajectory[-1][1]["x"] > 1.9
-    assert out["true one"].verdict == "proved"
-    runs = tmp_path / "runs"
-    r = run("check-kyx", str(write(tmp_path, text)), "-j", "2", "--timeout", "30",
-            "--save-runs", str(runs))
+    runs, path = tmp_path / "runs", write(tmp_path, text)
+    r = run("check-kyx", str(path), "-j", "2", "--timeout", "30", "--save-runs", str(runs))
     assert r.exit_code == 1 and "not proved" in r.output and "FALSE" not in r.output
     assert "violated in simulation" in r.output
     data = json.loads((runs / "blow_up.json").read_text())
     assert data["verdict"] == "not_proved" and data["trajectory"]
     assert (runs / "blow_up.csv").read_text().startswith("t,x\n0")
+    # the same outcomes as JSON (the entry cache answers: decided once), the run kept with them
+    r = run("check-kyx", str(path), "-j", "2", "--timeout", "30", "--json")
+    out = {e["entry"]: e for e in json.loads(r.stdout)["entries"]}
+    o = out["blow-up"]
+    assert o["verdict"] == "not_proved", o["reason"]
+    assert "violated in simulation" in o["reason"] and o["time"] is None
+    assert o["trajectory"] and o["trajectory"][0][0] == 0 and o["trajectory"][-1][1]["x"] > 1.9
+    assert out["true one"]["verdict"] == "proved"
 
 
 def test_not_inductive_annotation_is_not_proved_with_premise_and_state(archive_outcomes):
