@@ -631,7 +631,9 @@ PROGRAMS = st.recursive(
     _extend_programs, max_leaves=5)
 FORMULAS = _formulas(TERMS, PROGRAMS)
 
-PROPERTY = settings(max_examples=100, deadline=None,
+# example counts: fewer than Hypothesis's 100 (the default run's time; tests/test_fuzz.py's
+# slow profile fuzzes the parser through the commands at length)
+PROPERTY = settings(max_examples=60, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
@@ -696,7 +698,7 @@ VOCAB = st.sampled_from(list("(){}[];,.'=<>!&|-+*/^?:@\"\\ \n_x1") + [
     "(-3)", "\\forall ", "\\exists ", "true", "__________", "@invariant(", "if", "else", "/*", "*/",
     "import kyx.math.", "implicit ", "<<", ">>", "._0", "x'", 'Description "d".', "\u2200 ", "é"])
 SOUP = st.lists(VOCAB, max_size=40).map("".join)
-FUZZ = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def _only_syntax_errors(fn, text):
