@@ -110,30 +110,36 @@ def test_a_spec_with_nothing_to_check_is_exit_2(tmp_path):
     assert r.stderr.startswith(f"{spec}:1:") and "nothing to check" in r.stderr
 
 
+CIRCLE = ("name: rot\nvariables: {x: {}, y: {}}\ndynamics: {x: -y, y: x}\n"     # q alone
+          "modes: {m: {control: {}, domain: 'true'}}\nsafety:\n"
+          "  q: {init: x = 1 & y = 0, invariant: x^2 + y^2 <= 1, post: x <= 1}\n")
+
+
 def test_a_rerun_comes_from_the_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("SKVERIFY_CACHE_DIR", str(tmp_path / "cache"))
-    first = run("check", *SPINE)
+    spec = str(write(tmp_path, CIRCLE))          # a small spec whose claim is proved
+    first = run("check", spec)
     assert "the whole report from the cache" not in first.stderr
     # the whole report is kept: a rerun of the unchanged spec replays it
-    again = run("check", *SPINE)
+    again = run("check", spec)
     assert again.exit_code == first.exit_code == 0
     assert again.stdout == first.stdout
     assert "the whole report from the cache" in again.stderr
     # with the report gone, every answer still comes from the decision cache
     for kept in (tmp_path / "cache" / "reports").iterdir():
         kept.unlink()
-    third = run("check", *SPINE)
+    third = run("check", spec)
     assert "answers from the cache" in third.stdout.splitlines()[-1]
-    fresh = run("check", "--no-cache", *SPINE)
+    fresh = run("check", "--no-cache", spec)
     assert "from the cache" not in fresh.stdout + fresh.stderr
 
 
 def test_a_kept_report_is_not_used_for_another_spec(tmp_path, monkeypatch):
     monkeypatch.setenv("SKVERIFY_CACHE_DIR", str(tmp_path / "cache"))
-    good = write(tmp_path, default_text(), "a.yaml")
-    assert run("check", str(good), *SPINE).exit_code == 0
-    good.write_text(mutate(default_text(), "post: d^2 + 2*d*h <= 0", "post: d^2 + 2*d*h < 0"))
-    r = run("check", str(good), *SPINE)
+    good = write(tmp_path, CIRCLE, "a.yaml")
+    assert run("check", str(good)).exit_code == 0
+    good.write_text(mutate(CIRCLE, "post: x <= 1}", "post: x < 1}"))     # false at the start
+    r = run("check", str(good))
     assert r.exit_code == 1 and "FALSE" in r.stdout
 
 
