@@ -226,7 +226,9 @@ def test_imported_specs_and_csv_have_the_umask_mode(tmp_path, umask):
     (spec,) = (tmp_path / "specs").glob("*.yaml")
     assert spec.stat().st_mode & 0o777 == 0o666 & ~mask
     csv = tmp_path / "run.csv"
-    r = CliRunner().invoke(cli, ["simulate", "--from", "d=6, phi=1/2", "--until", "1",
+    decay = tmp_path / "decay.yaml"                  # one variable: a run in milliseconds
+    decay.write_text(SMALL_SPEC, encoding="utf-8")
+    r = CliRunner().invoke(cli, ["simulate", str(decay), "--from", "x=1/2", "--until", "1",
                                  "--csv", str(csv)])
     assert r.exit_code == 0, r.output
     assert csv.stat().st_mode & 0o777 == 0o666 & ~mask
