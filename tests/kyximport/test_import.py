@@ -345,7 +345,8 @@ def _sleep_plan(seconds, limit):
     return value[0]
 
 
-def test_runner_kills_a_stuck_task_and_finishes_the_others():
+def test_runner_kills_a_stuck_task_and_finishes_the_others(monkeypatch):
+    monkeypatch.setattr(runner, "GRACE_S", 0.2)     # the kill is the point, not the 2 s grace
     start = time.monotonic()
     out = runner.run_plans({"slow": _sleep_plan(60, 0.3), "fast": _sleep_plan(0, 5)}, jobs=2)
     assert out["slow"][0] == ("timeout", 0.3) and out["fast"][0] is None
@@ -561,9 +562,10 @@ def test_corpus_damped_oscillator_imported_then_checked(tmp_path):
         assert r.exit_code == 0, r.output
 
 
-def test_a_killed_task_leaves_no_process_behind(tmp_path):
+def test_a_killed_task_leaves_no_process_behind(tmp_path, monkeypatch):
     """A task past its limit is killed with everything it started, even a process in a session
     of its own (as QEPCAD B's Singular helpers are; issue 11, item 7)."""
+    monkeypatch.setattr(runner, "GRACE_S", 0.2)     # the kill is the point, not the 2 s grace
     pidfile = tmp_path / "pid"
     script = f"setsid sleep 97 & echo $! > {pidfile}; sleep 60"
     out = runner.run_plans({"a": _sleep_plan_cmd(script, 1.0)}, jobs=1)
