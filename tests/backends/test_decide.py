@@ -304,8 +304,7 @@ def ob(f):
     return Obligation("hard", f, "", Provenance("probe"), "implication")
 
 
-def left():
-    time.sleep(0.3)
+def alive():
     reap()
     out = []
     for p in descendants(os.getpid()):
@@ -316,6 +315,15 @@ def left():
             continue
         if stat[stat.rfind(")") + 2] != "Z":
             out.append(stat[stat.find("(") + 1:stat.rfind(")")])
+    return out
+
+
+def left():
+    # what is still alive 0.3 s on (a killed process takes a moment to go): looked at every
+    # 0.05 s, done as soon as nothing is
+    until = time.monotonic() + 0.3
+    while (out := alive()) and time.monotonic() < until:
+        time.sleep(0.05)
     return out
 
 
