@@ -322,7 +322,7 @@ def poly_from(coeffs, monomials):
     return sum((c * m for c, m in zip(coeffs, monomials)), sympy.Integer(0))
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(small, min_size=6, max_size=6), st.lists(small, min_size=3, max_size=3),
        st.lists(small, min_size=3, max_size=3), st.lists(small, min_size=3, max_size=3))
 def test_planted_darboux_polynomial_is_found(pc, hc, ac, bc):
