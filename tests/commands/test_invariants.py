@@ -369,9 +369,7 @@ def test_invariant_of_a_spec_claim_pastes_back(tmp_path):
 
 def test_invariant_of_a_false_claim_is_not_found(tmp_path):
     path = write(tmp_path, CIRCLING)
-    # degree 2: the same 12 candidates as the default 3 (4 proved, none implies y <= 1/2),
-    # found in 2 s instead of 5
-    r = run(invariant_command, str(path), "--claim", "safety/leaves", "--json", "--degree", "2")
+    r = run(invariant_command, str(path), "--claim", "safety/leaves", "--json")
     assert r.exit_code == 1, r.output
     data = json.loads(r.output)
     assert data["closed"] is False and data["snippet"] is None
