@@ -29,7 +29,14 @@ def wheel(tmp_path_factory):
     return whl
 
 
-def test_wheel_ships_data_files(wheel):
+def test_the_wheel_ships_its_data_and_runs_away_from_the_checkout(wheel, tmp_path):
+    """One test, so that the wheel is built once (xdist may run two tests of one module
+    fixture in two workers: two builds)."""
+    wheel_ships_data_files(wheel)
+    installed_wheel_finds_default_spec(wheel, tmp_path)
+
+
+def wheel_ships_data_files(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     for shipped in (ROOT / "models").glob("*.yaml"):
         assert f"stationkeep_cli/models/{shipped.name}" in names
@@ -42,7 +49,7 @@ def test_wheel_ships_data_files(wheel):
     assert "skverify = stationkeep_cli.cli:main" in zipfile.ZipFile(wheel).read(entry).decode()
 
 
-def test_installed_wheel_finds_default_spec(wheel, tmp_path):
+def installed_wheel_finds_default_spec(wheel, tmp_path):
     """Unpack the wheel away from the checkout and run `skverify check` from there."""
     site = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(site)
