@@ -15,6 +15,7 @@ Two readings of a formula:
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 from typing import Mapping, Sequence
@@ -105,6 +106,15 @@ def _atom(rel: sympy.core.relational.Relational, consts) -> Atom:
                 to_infix(sympy.Eq(rel.lhs, rel.rhs, evaluate=False)))
 
 
+@functools.lru_cache(maxsize=4096)
+def _lambdified(args: tuple, expr, modules: str):
+    """``sympy.lambdify``, kept per (arguments, term, modules): a simulator compiles some 250
+    terms, and simulate, falsify and plot build simulators of the same model again and again
+    (the compiled functions are pure; a term is a hashable sympy object or a tuple of them)."""
+    return sympy.lambdify(args, list(expr) if isinstance(expr, tuple) else expr,
+                          modules=modules)
+
+
 class CompiledTerm:
     """A sympy term over ``args`` compiled for numpy arrays (``__call__``) and for Python
     floats (``scalar``)."""
@@ -113,8 +123,8 @@ class CompiledTerm:
         expr = sympy.sympify(expr, strict=True)      # a sympy object (or a number), never text
         self.expr = expr.subs(consts) if consts else expr
         self.args = tuple(args)
-        self._np = sympy.lambdify(self.args, self.expr, modules="numpy")
-        self._math = sympy.lambdify(self.args, self.expr, modules="math")
+        self._np = _lambdified(self.args, self.expr, "numpy")
+        self._math = _lambdified(self.args, self.expr, "math")
 
     def __call__(self, *cols):
         with np.errstate(all="ignore"):
@@ -140,7 +150,7 @@ class CompiledVector:
         exprs = [sympy.sympify(e, strict=True) for e in exprs]
         self.exprs = [e.subs(consts) for e in exprs] if consts else exprs
         self.args = tuple(args)
-        self._math = sympy.lambdify(self.args, self.exprs, modules="math")
+        self._math = _lambdified(self.args, tuple(self.exprs), "math")
 
     def scalar(self, *vals) -> np.ndarray:
         try:
