@@ -64,6 +64,7 @@ KYX_SEEDS = [*F.SMALL_KYX, *F.corpus_seeds()]
 
 # -- the harness itself ------------------------------------------------------------------------
 
+@pytest.mark.slow   # over ~2 s: run by .ci/run (pytest -m slow)
 def test_the_harness_catches_what_it_must(worker):
     """The checks fire: a traceback, a wrong exit-2 message, a worker that dies."""
     assert F.violations({"exit": 2, "stdout": "", "stderr": "f.yaml:3: error: x\n"}, "f.yaml") == []

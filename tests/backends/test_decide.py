@@ -434,6 +434,7 @@ def test_deadlines_and_ctrl_c_leave_no_process_behind():
     assert res["left"] == [], (res, seen)
 
 
+@pytest.mark.slow   # over ~2 s: run by .ci/run (pytest -m slow)
 def test_qepcad_and_its_singular_helpers_die_at_the_deadline():
     """Issue 11 item 7: QEPCAD B starts Singular in a session of its own; nothing may survive,
     whether the backend is called alone or through the Decider."""

@@ -367,6 +367,7 @@ def test_invariant_of_a_spec_claim_pastes_back(tmp_path):
     assert inv is not None and str(inv) == "x**2 + y**2 <= 1"
 
 
+@pytest.mark.slow   # over ~2 s: run by .ci/run (pytest -m slow)
 def test_invariant_of_a_false_claim_is_not_found(tmp_path):
     path = write(tmp_path, CIRCLING)
     r = run(invariant_command, str(path), "--claim", "safety/leaves", "--json")

@@ -437,6 +437,7 @@ def test_check_kyx_strict_and_bad_input(tmp_path):
     assert r.exit_code == 1 and "0 proved" in r.output and "1 unsupported" in r.output
 
 
+@pytest.mark.slow   # over ~2 s: run by .ci/run (pytest -m slow)
 def test_import_writes_specs_that_check(tmp_path):
     path = write(tmp_path, ARCHIVE + LOOP)
     out = tmp_path / "specs"

@@ -191,6 +191,7 @@ def test_special_case_phi_zero(default):
 
 # -- the paper's exact formulation -----------------------------------------------------------
 
+@pytest.mark.slow   # over ~2 s: run by .ci/run (pytest -m slow)
 def test_paper_spec_is_refused_with_premise_and_state():
     path = data_dir("models").joinpath("station_keeping_paper.yaml")
     model = build_model(load_spec(str(path)))
@@ -318,6 +319,7 @@ def true_variants():
     return model_of(text)
 
 
+@pytest.mark.slow   # over ~2 s: run by .ci/run (pytest -m slow)
 def test_missing_epsilon_is_the_exact_infimum(true_variants):
     model = true_variants
     results = run(model, "reachability/reach1/progress")

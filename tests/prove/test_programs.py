@@ -116,6 +116,7 @@ def test_odes_by_invariant_and_by_solution():
     assert proved(then)
 
 
+@pytest.mark.slow   # over ~2 s: run by .ci/run (pytest -m slow)
 def test_bouncing_ball_loop_with_reset():
     ball = Evolve(((h, v), (v, -g)), h >= 0)
     bounce = Choice((Seq((Check(sympy.Eq(h, 0)), Assign(v, -c * v))), Check(sympy.Ne(h, 0))))

@@ -189,6 +189,7 @@ def test_falsify_samples_constants_and_finds_a_jumping_run():
     assert sympy.Symbol("c", real=True) in right.constants
 
 
+@pytest.mark.slow   # over ~2 s: run by .ci/run (pytest -m slow)
 def test_plot_marks_each_jump_of_the_run(tmp_path):
     from stationkeep_cli.sim.plot import render
     m = simulation_model(model_of(BALL), "c=1")

@@ -94,6 +94,7 @@ def test_plot_bad_flags_exit_2(tmp_path, args, message):
     assert not (tmp_path / "x.gif").exists()
 
 
+@pytest.mark.slow   # over ~2 s: run by .ci/run (pytest -m slow)
 def test_regions_panel_runs_the_trajectory_to_the_goal(tmp_path):
     data, r = _plot(tmp_path, "--what", "regions,attractor,trajectories", "--until", "12")
     assert "note" not in r.stdout
