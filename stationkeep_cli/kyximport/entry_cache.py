@@ -6,9 +6,12 @@ not parse, convert or decide anything.  Two keys per entry, both salted by the c
 code and the options (``commands.memo.report_key`` hashes every source file of the package and
 the deciders' versions, so any change to skverify is a new key):
 
-* the **text key**: the archive's header (shared definitions), the entry's own text and the
-  names of the entries before it (the spec name depends on them).  A rerun of an unchanged
-  archive finds every entry by this key alone, from ``legacy.split_entries`` -- no parse.
+* the **text key**: the whole archive's text and the entry's place in it.  A rerun of an
+  unchanged archive finds every entry by this key alone, from ``legacy.split_entries`` -- no
+  parse.  The key covers the whole text, not the entry's chunk: the chunks come from a
+  splitter, not the parser (a ``"`` in a tactic's ``//`` comment made one entry's chunk miss
+  another entry's Problem, and an edit of that Problem kept its old key and verdict); any
+  edit anywhere is a new text key for every entry, which the problem key then finds.
 * the **problem key**: the converted problem (``Imported`` / ``BoxProblem``: precondition,
   modes, postcondition, candidates, names; ``srepr`` of every sympy object) without the entry's
   name and position.  The same problem written twice (as in ``benchmarks-basic.kyx`` and
@@ -50,13 +53,8 @@ def text_keys(text: str, salt: str) -> list[str]:
     chunks = split_entries(text)
     if not chunks:
         return []
-    header = text[:chunks[0].start]
-    names: list = []
-    keys = []
-    for ch in chunks:
-        keys.append(_digest("text", salt, header, "\x1f".join(names), text[ch.start:ch.end]))
-        names.append(ch.name or "")
-    return keys
+    whole = _digest("archive", text)
+    return [_digest("text", salt, whole, str(i), ch.name or "") for i, ch in enumerate(chunks)]
 
 
 def _canonical(x) -> str:
