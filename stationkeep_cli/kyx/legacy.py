@@ -53,6 +53,7 @@ class Chunk:
 _SPLIT_RE = re.compile(r'''
     "(?:[^"\\]|\\"|\\(?!"))*"
   | /\*(?:[^*]|\*+[^*/])*\*+/
+  | //(?!\*)[^\n]*                       # a tactic's line comment (a quote in it is no string)
   | (?<![A-Za-z0-9_])(?P<kind>ArchiveEntry|Lemma|Theorem|Exercise)(?=[ \t\r\n])
 ''', re.X)
 _NAME_RE = re.compile(r'''(?:[ \t\r\n]|/\*(?:[^*]|\*+[^*/])*\*+/)*
