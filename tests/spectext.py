@@ -27,3 +27,23 @@ def run(*args, **kw):
 
     from stationkeep_cli.cli import cli
     return CliRunner().invoke(cli, list(args), catch_exceptions=False, **kw)
+
+
+# An archive whose first tactic has a `"` in a `//` line comment: a splitter that does not know
+# those comments reads a string from there on, and entry b's chunk loses its header and Problem
+# (tests/kyx/test_parser.py, tests/kyximport/test_entry_cache.py).
+QUOTE_IN_A_LINE_COMMENT = r"""
+ArchiveEntry "a"
+ProgramVariables Real x; End.
+Problem x > 0 -> [{x' = x}] x > 0 End.
+Tactic "t" // don't say "
+  auto
+End.
+End.
+
+ArchiveEntry "b"
+ProgramVariables Real x; End.
+Problem x > 0 -> [{x' = -x}] x > 0 End.
+Description "Theorem about b".
+End.
+"""

@@ -786,31 +786,15 @@ def test_lint_help():
     assert r.exit_code == 0 and "Exit status" in r.output and "FILES" in r.output
 
 
-QUOTE_IN_A_LINE_COMMENT = r"""
-ArchiveEntry "a"
-ProgramVariables Real x; End.
-Problem x > 0 -> [{x' = x}] x > 0 End.
-Tactic "t" // don't say "
-  auto
-End.
-End.
-
-ArchiveEntry "b"
-ProgramVariables Real x; End.
-Problem x > 0 -> [{x' = -x}] x > 1 End.
-Description "Theorem about b".
-End.
-"""
-
-
 def test_a_quote_in_a_tactics_line_comment_does_not_move_the_entry_boundaries():
     """The entry splitter (kyx/legacy.py) knows a tactic's ``//`` comments: a ``"`` in one is
     no string, so the next entry keeps its header and a keyword in a later string is no
     boundary (the entry cache's keys and the entry-by-entry parse both rest on the chunks)."""
+    from spectext import QUOTE_IN_A_LINE_COMMENT as text
+
     from stationkeep_cli.kyx.legacy import split_entries
-    text = QUOTE_IN_A_LINE_COMMENT
     chunks = split_entries(text)
     assert [(c.kind, c.name) for c in chunks] == [("ArchiveEntry", "a"), ("ArchiveEntry", "b")]
-    assert "x > 1" in text[chunks[1].start:chunks[1].end]
+    assert "[{x' = -x}]" in text[chunks[1].start:chunks[1].end]
     entries = parse_archive_entries(text)
     assert [e.name for e in entries] == ["a", "b"]

@@ -128,31 +128,15 @@ def test_a_kept_rerun_of_check_kyx_imports_no_sympy(tmp_path):
     assert "exit 1 False" in again
 
 
-SPLIT_TRAP = r"""
-ArchiveEntry "a"
-ProgramVariables Real x; End.
-Problem x > 0 -> [{x' = x}] x > 0 End.
-Tactic "t" // don't say "
-  auto
-End.
-End.
-
-ArchiveEntry "b"
-ProgramVariables Real x; End.
-Problem x > 0 -> [{x' = -x}] x > 0 End.
-Description "Theorem about b".
-End.
-"""
-
-
 def test_an_edited_problem_is_decided_again_even_where_the_splitter_misreads(tmp_path):
     """The no-parse splitter reads a quote in a tactic's ``//`` comment as a string: its chunks
     no longer hold each entry's Problem.  Editing b's postcondition to a false one must not
     bring back b's old "proved" (it did, when a text key covered only the entry's chunk)."""
+    from spectext import QUOTE_IN_A_LINE_COMMENT
     cache = EntryCache(tmp_path / "c", "salt")
-    first = _run(tmp_path, SPLIT_TRAP, cache)
+    first = _run(tmp_path, QUOTE_IN_A_LINE_COMMENT, cache)
     assert first["b"].verdict == "proved"
-    edited = SPLIT_TRAP.replace("[{x' = -x}] x > 0", "[{x' = -x}] x > 1")
+    edited = QUOTE_IN_A_LINE_COMMENT.replace("[{x' = -x}] x > 0", "[{x' = -x}] x > 1")
     second = _run(tmp_path, edited, EntryCache(tmp_path / "c", "salt"))
     assert second["b"].verdict == "false"
     assert second["a"].verdict == "proved"       # the same problem: found by its problem key
