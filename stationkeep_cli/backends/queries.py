@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import sympy
 
 from ..errors import Unsupported
-from .z3backend import shared_context, to_z3, value, z3
+from .z3backend import decision_context, to_z3, value, z3
 
 __all__ = ["Model", "satisfiable", "unsat", "is_infimum", "valid"]
 
@@ -34,7 +34,7 @@ class Model:
 def satisfiable(f, timeout_s: float = 10.0, terms=()) -> Model:
     if z3 is None:  # pragma: no cover
         return Model("unknown", reason="z3 is not installed")
-    ctx = shared_context()
+    ctx = decision_context()
     table: dict = {}
     facts: list = []
     try:
@@ -64,7 +64,7 @@ def is_infimum(S, q, m, context=sympy.true, timeout_s: float = 10.0) -> bool:
     """forall delta > 0. exists state. S & q < m + delta  (with ``context`` assumed)."""
     if z3 is None:  # pragma: no cover
         return False
-    ctx = shared_context()
+    ctx = decision_context()
     table: dict = {}
     facts: list = []
     try:

@@ -7,8 +7,6 @@ non-integer powers) is UNKNOWN, never PROVED.
 """
 from __future__ import annotations
 
-import os
-
 import sympy
 
 from ..maths.algebraic import NotAlgebraic, defining_facts
@@ -16,7 +14,7 @@ from ..errors import Unsupported
 from ..obligation import Obligation
 from .base import Backend, Raw
 
-__all__ = ["Z3Backend", "to_z3", "value", "version", "shared_context"]
+__all__ = ["Z3Backend", "to_z3", "value", "version", "decision_context"]
 
 try:  # a backend whose library is missing is simply unavailable
     import z3
@@ -129,26 +127,14 @@ def _algebraic(number, ctx, table, facts):
     return table[key]
 
 
-_SHARED: dict = {"pid": None, "context": None, "uses": 0}
-_CONTEXT_USES = 1             # decisions per context, then a fresh one (see shared_context)
-_INHERITED: list = []         # contexts of the parent, in a forked child: never freed there
-
-
-def shared_context():
-    """A z3 context for one decision: a fresh one for every ``_CONTEXT_USES`` decisions (1).
-    Reusing one context for many decisions saves its creation (about 12 ms) but makes z3's
-    time depend on the history of the process: nlsat orders variables by the context's terms,
-    and ``reachability/reach3/invariance/closed`` of a test variant took 20 s after the
-    default spec's obligations had been decided in the same context, 0.2 s in a fresh one
-    (a premise that times out would be unknown, or a builder's question answered otherwise).
-    A forked child makes its own (the parent's is kept, not freed there)."""
-    pid = os.getpid()
-    if _SHARED["pid"] != pid or _SHARED["uses"] >= _CONTEXT_USES:
-        if _SHARED["pid"] != pid and _SHARED["context"] is not None:
-            _INHERITED.append(_SHARED["context"])
-        _SHARED.update(pid=pid, context=z3.Context(), uses=0)
-    _SHARED["uses"] += 1
-    return _SHARED["context"]
+def decision_context():
+    """A fresh z3 context for one decision (or one builder's question).  Not one context
+    shared by a process's decisions, although creating one costs about 12 ms: z3's time then
+    depends on the history of the process (nlsat orders variables by the context's terms), and
+    ``reachability/reach3/invariance/closed`` of a test variant took 20 s after the default
+    spec's obligations had been decided in the same context, 0.2 s in a fresh one (a premise
+    that times out would be unknown, or a builder's question answered otherwise)."""
+    return z3.Context()
 
 
 def version() -> str:
@@ -191,7 +177,7 @@ class Z3Backend(Backend):
         return version()
 
     def decide(self, ob: Obligation, timeout_s: float = 30.0) -> Raw:
-        ctx = shared_context()
+        ctx = decision_context()
         table: dict = {}
         facts: list = []
         goal = to_z3(ob.closed_formula, ctx, table, facts)     # Unsupported: UNKNOWN

@@ -38,6 +38,6 @@ def test_each_decision_gets_a_fresh_z3_context():
     """z3's time depends on the context's history (nlsat's variable order): one premise took
     20 s after other decisions in the same context, 0.2 s in a fresh one.  Every decision
     therefore has a context of its own."""
-    from stationkeep_cli.backends.z3backend import shared_context
-    first, second = shared_context(), shared_context()
+    from stationkeep_cli.backends.z3backend import decision_context
+    first, second = decision_context(), decision_context()
     assert first is not second
