@@ -426,7 +426,8 @@ _REACH: dict = {}      # id(model) -> (weak reference to the model, (obligations
 
 
 def _reach(model: HybridModel):
-    """The reachability obligations and theorems of the model, built once per model."""
+    """(obligations, theorems, why not) of the model's reachability block, built once per
+    model; ``why not``: None, or the reason it cannot be built here (symbolic constants)."""
     import weakref
 
     from ..obligations.reach import reachability_obligations, reachability_theorems
@@ -434,17 +435,11 @@ def _reach(model: HybridModel):
     if hit is not None and hit[0]() is model:
         return hit[1]
     try:
-        built = (reachability_obligations(model), reachability_theorems(model))
+        built = (reachability_obligations(model), reachability_theorems(model), None)
     except Unsupported as exc:    # the block cannot be built here: one claim, unknown
         built = ([], [], str(exc))
     _REACH[id(model)] = (weakref.ref(model), built)
     return built
-
-
-def _reach_unsupported(model: HybridModel) -> str | None:
-    """Why the model's reachability block cannot be built (symbolic constants), or None."""
-    built = _reach(model)
-    return built[2] if len(built) > 2 else None
 
 
 def claim_ids(model: HybridModel, *, reachability: bool = True) -> list:
@@ -512,10 +507,11 @@ def model_plan(model: HybridModel, only: tuple = ()) -> Generator:
         names.append("_reach")
     outcomes = yield from parallel(plans)
     claims = {n: o for n, o in zip(names, outcomes) if n != "_reach"}
-    if "reachability" in wanted and _reach_unsupported(model):
+    why_not = _reach(model)[2] if "reachability" in wanted else None
+    if why_not:
         claims["reachability"] = ClaimResult(
             "reachability", "reachability", "the reachability lemmas and their theorem",
-            ClaimVerdict.UNKNOWN, "-", reason="unsupported: " + _reach_unsupported(model))
+            ClaimVerdict.UNKNOWN, "-", reason="unsupported: " + why_not)
     if covered:
         reach_results = outcomes[names.index("_reach")]
         for c in theorem_claims(model, theorems, covered, reach_results, claims):
