@@ -239,7 +239,9 @@ def generate(spec, outdir, timeout, backend, jobs, no_cache):
             click.echo(f"warning: {c.id}: the spec gives no invariant and none was generated; "
                        f"no ArchiveEntry is written for it (only the Lemmas of its proof, if any)",
                        err=True)
-        elif c.id == "reachability":      # the block could not be built (symbolic constants)
+        elif c.id == "reachability" and not c.attempts:  # the block could not be built
+            # (symbolic constants: one unknown claim with no obligations; the chain theorem
+            # of a block that was built has the same id, and its lemmas are written)
             click.echo(f"warning: reachability is {c.verdict} here ({c.reason}); no entry is "
                        f"written for its lemmas", err=True)
         elif c.kind == "safety" and c.verdict.value != "proved":

@@ -41,6 +41,9 @@ def default_obligations(default_model):
 def test_generate_default_writes_a_parsable_archive(default_generated, default_obligations):
     folder, r = default_generated
     assert r.exit_code == 0, r.output + (r.stderr or "")
+    # every claim of the default is proved and its entries written: nothing to warn about (the
+    # chain theorem, id `reachability`, was once taken for an unbuilt block)
+    assert "warning" not in r.stderr, r.stderr
     path = folder / "out" / "station_keeping.kyx"
     assert r.output.strip().splitlines()[0] == str(path)
     text = path.read_text()
@@ -115,3 +118,16 @@ def test_names_are_sanitised(tmp_path):
     declared = {d.name for d in archive.entries[0].program_variables}
     assert "dmax" in declared and "d_max" not in declared
     assert "d_max is written dmax" in out
+
+
+@pytest.mark.slow
+def test_a_reachability_block_over_symbolic_constants_is_warned_about_not_written(tmp_path):
+    # the shipped parametric model: its epsilons are parameters, so the lemmas are not built
+    r = CliRunner().invoke(cli, ["generate", str(Path(__file__).resolve().parents[2] / "models"
+                                             / "station_keeping_parametric.yaml"),
+                                 "-o", str(tmp_path / "out")])
+    assert r.exit_code == 0, r.output
+    text = (tmp_path / "out" / "station_keeping_parametric.kyx").read_text()
+    assert "ArchiveEntry" in text and "reachability/reach1" not in text
+    assert "warning: reachability is unknown here (unsupported:" in r.stderr
+    assert "no entry is written for its lemmas" in r.stderr
