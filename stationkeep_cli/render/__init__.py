@@ -92,13 +92,13 @@ def render_archives(model: HybridModel, obligations: Sequence[Obligation],
 
 
 def self_check(filename: str, text: str, model: HybridModel, obligations: Sequence[Obligation]) -> None:
-    """Re-parse an archive before it is written; a failure is an InternalCheckError (exit 1)."""
-    from ..kyx.parser import parse_archive, print_archive
+    """Re-parse an archive before it is written and compare what it states with the
+    obligations; a failure is an InternalCheckError (exit 1).  (That our printer re-prints a
+    parsed archive to the same AST is a property of the printer, tested in tests/kyx and on the
+    generated archives in tests/render: the written file is the rendered text, not a reprint.)"""
+    from ..kyx.parser import parse_archive
     try:
         archive = parse_archive(text, file=filename)
     except KyxSyntaxError as exc:
         raise InternalCheckError(f"generated archive does not parse (template bug): {exc}") from None
-    again = parse_archive(print_archive(archive), file=filename)
-    if again != archive:
-        raise InternalCheckError(f"{filename}: the archive does not re-print to the same AST")
     compare_with_obligations(filename, archive, model, obligations)
