@@ -3,12 +3,15 @@ reachability claims only once their obligations are built (commands/check.py ``_
 listing them used to build them first, seconds of CPU after Ctrl-C)."""
 from __future__ import annotations
 
+import pytest
+
 from stationkeep_cli.commands.check import _listable
 from stationkeep_cli.commands.support import load_model
 from stationkeep_cli.obligations.reach import obligations_built
 from stationkeep_cli.prove.spec_claims import claim_ids
 
 
+@pytest.mark.slow
 def test_an_interrupted_run_lists_reachability_claims_only_once_they_are_built(default_model):
     model = load_model(None)                  # a fresh model: nothing built yet
     assert not obligations_built(model)

@@ -66,6 +66,7 @@ def test_a_rerun_keeps_every_verdict_and_decides_nothing(tmp_path, first_run):
     assert [o.index for o in again.values()] == [0, 1, 2]
 
 
+@pytest.mark.slow
 def test_another_salt_or_a_changed_entry_is_decided_again(tmp_path, first_run):
     cache = kept(tmp_path, first_run)
     other = _run(tmp_path, ARCHIVE, EntryCache(tmp_path / "c", "other options"))

@@ -258,6 +258,7 @@ def test_a_run_that_must_leave_the_domain_is_no_counterexample():
     assert o.verdict == "proved", o.reason
 
 
+@pytest.mark.slow
 def test_violated_in_simulation_is_not_proved_never_false(tmp_path):
     # x' = x^2 from x = 1 blows up at t = 1: no closed form, the simulation sees x > 2
     text = ('ArchiveEntry "blow-up"\nProgramVariables Real x; End.\n'
@@ -367,6 +368,7 @@ def test_runner_interrupt_returns_the_finished_plans():
     assert info.value.outcomes["a"][0] == "done" and "b" not in info.value.outcomes
 
 
+@pytest.mark.slow
 @needs_fork
 def test_a_stuck_solver_yields_unknown(monkeypatch, tmp_path):
     from stationkeep_cli.kyximport import tasks
@@ -591,6 +593,7 @@ def _sleep_plan_cmd(script, limit):
     return value[0]
 
 
+@pytest.mark.slow
 def test_backend_auto_races_through_a_decider_in_the_workers(tmp_path, monkeypatch):
     monkeypatch.setenv("SKVERIFY_CACHE_DIR", str(tmp_path / "cache"))
     text = ('ArchiveEntry "issue"\nProgramVariables Real x; End.\n'

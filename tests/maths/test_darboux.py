@@ -135,6 +135,7 @@ def test_van_der_pol_has_no_invariant_algebraic_curve():
     assert r.complete and r.polynomials == ()
 
 
+@pytest.mark.slow
 def test_cofactor_isolated_on_a_branch_with_a_spurious_curve():
     # regression: a branch of the elimination ended with free columns on an ideal whose
     # variety is a curve inside V(factors assumed nonzero) plus the one point (-1, 1, 1, -1);

@@ -331,12 +331,14 @@ def test_missing_epsilon_is_the_exact_infimum(true_variants):
     assert "sqrt(2)*d0" in theorems["reachability/reach1"].rule
 
 
+@pytest.mark.slow
 def test_missing_epsilon_with_angle_progress(true_variants):
     results = run(true_variants, "reachability/reach2/progress")
     ob, r = results["reachability/reach2/progress"]
     assert r.verdict is Verdict.PROVED and "epsilon = 1/2" in ob.description
 
 
+@pytest.mark.slow
 def test_staging_and_domain_overrides():
     text = mutate(default_text(), "to: d^2 + 2*d*h <= 0, progress: d, epsilon: s/2}",
                   "to: d^2 + 2*d*h <= 0, progress: d, epsilon: s/2, "

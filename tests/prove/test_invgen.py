@@ -28,7 +28,8 @@ def problem(field, init, post, domain="true") -> Problem:
 
 EXACT_STAGES = tuple(s for s in STAGES if s != "sos")    # the sos stage has its own test
 # over ~3 s each (the LZZ passes of the candidates that are not invariant)
-SLOW = {"stable-linear-lyapunov", "rotation-leaves-strip", "damped-irrational",
+SLOW = {"stable-linear-lyapunov", "rotation-leaves-strip", "damped-irrational", "blowup",
+        "rotation-first-integral",
         "rotation-boundary"}
 
 

@@ -47,6 +47,7 @@ def test_reference_values_must_lie_in_the_range():
         with_values(model, {model.symbols["k"]: sympy.Integer(5)})
 
 
+@pytest.mark.slow
 @needs_qepcad
 def test_the_disc_holds_exactly_for_a_quarter_to_one(run_plan):
     """init needs k <= 1 (x^2 + k*y^2 <= 1 on the unit disc), the dI step k >= 1/4; every

@@ -104,6 +104,7 @@ def test_check_falsify_reports_saves_and_exits_1(tmp_path):
     assert header.startswith("t,mode,d,phi")
 
 
+@pytest.mark.slow
 def test_check_falsify_json_and_a_true_claim(tmp_path):
     r = CliRunner().invoke(cli, ["check", "--falsify", "3", "--only", "safety", "--json",
                                  "--falsify-dir", str(tmp_path)])

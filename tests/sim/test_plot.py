@@ -45,6 +45,7 @@ def _blue(img):
     return int(np.count_nonzero((b > 0.6) & (r < 0.6) & (b - r > 0.25)))
 
 
+@pytest.mark.slow
 def test_plot_writes_an_image_that_follows_the_spec(tmp_path):
     data, r = _plot(tmp_path, "--what", "invariants")
     assert r.stdout.startswith(f"{tmp_path / 'out.png'}: invariants")
@@ -102,6 +103,7 @@ def test_regions_panel_runs_the_trajectory_to_the_goal(tmp_path):
     _odd_last_panel_is_centred(data)                         # three panels: the third centred
 
 
+@pytest.mark.slow
 def test_areas_bracket_their_values():
     model = build_model(load_spec(None))
     plane = plane_of(model)
