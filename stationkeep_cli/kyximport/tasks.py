@@ -16,7 +16,7 @@ import sympy
 from ..backends.base import Result, Verdict
 from ..obligation import Obligation, Provenance
 
-__all__ = ["check", "refute_run", "lzz_available", "violating_run", "invariance",
+__all__ = ["check", "refute_run", "lzz_available", "violating_run", "invariance", "refuted_by",
            "close_deciders"]
 
 _BACKENDS: dict = {}
@@ -170,6 +170,33 @@ def violating_run(ob_id: str, provenance: Provenance, field: dict, gens: tuple, 
                   names=names)
 
 
+REUSED_STATES = 3     # states that falsified premises, tried on the next premises of a search
+
+
+def _not_printed(f) -> str:
+    """The formulas in the descriptions of a search's obligations: not printed (the summary
+    that ``invariance`` returns keeps no description, and printing every formula of every
+    premise cost about a tenth of a search)."""
+    return "(the formula)"
+
+
+def refuted_by(ob: Obligation, states: list) -> Result | None:
+    """REFUTED when one of ``states`` (symbols it lacks set to 0) falsifies ``ob`` exactly
+    (``backends.base.falsifies``), else None.  The premises of one search share most of their
+    hypotheses (the domain, the context, the cuts), so a state where dW's premise fails often
+    refutes the next rule's, or the same rule's after a cut: no solver is asked."""
+    from ..backends.base import falsifies
+    names = {s.name for s in ob.closed_formula.free_symbols}
+    for state in states:
+        if not names & state.keys():
+            continue
+        full = {n: state.get(n, sympy.Integer(0)) for n in names}
+        if falsifies(ob, full) is True:
+            return Result(ob.id, "exact", Verdict.REFUTED, full,
+                          "falsified exactly by a state that falsified an earlier premise")
+    return None
+
+
 def invariance(ode, inv, prefix: str, provenance: Provenance, backend: str, timeout: float,
                budget: float, method: str = "auto") -> dict:
     """Run the shared invariance proof search (prove/invariance.py) in this worker, deciding its
@@ -185,9 +212,11 @@ def invariance(ode, inv, prefix: str, provenance: Provenance, backend: str, time
 
     from ..prove.invariance import invariance_plan
     deadline = _time.monotonic() + budget
-    plan = invariance_plan(ode, inv, prefix=prefix, provenance=provenance, method=method)
+    plan = invariance_plan(ode, inv, prefix=prefix, provenance=provenance, method=method,
+                           text=_not_printed)
     unknown_s = 0.0
     used: set = set()
+    states: list = []         # the last states that falsified a premise of this search
     try:
         batch = next(plan)
         while True:
@@ -203,9 +232,13 @@ def invariance(ode, inv, prefix: str, provenance: Provenance, backend: str, time
                                           f"({budget:g} s) is used up"))
                     continue
                 t0 = _time.monotonic()
-                r = _discharge(ob, backend, min(timeout, left))
+                r = refuted_by(ob, states)
+                if r is None:
+                    r = _discharge(ob, backend, min(timeout, left))
                 if r.verdict is Verdict.UNKNOWN:
                     unknown_s += _time.monotonic() - t0
+                elif r.verdict is Verdict.REFUTED and r.counterexample:
+                    states[:] = [dict(r.counterexample)] + states[:REUSED_STATES - 1]
                 results.append(r)
             for r in results:
                 if r.backend and r.backend not in ("-", "lzz"):

@@ -1,0 +1,40 @@
+"""What the workers run (kyximport/tasks.py): an invariance search reuses the states that
+falsified its earlier premises (exactly re-checked, never a proof), and its verdicts are those
+of the rules."""
+from __future__ import annotations
+
+import sympy
+
+from stationkeep_cli.backends.base import Verdict
+from stationkeep_cli.kyximport.tasks import invariance, refuted_by
+from stationkeep_cli.obligation import Obligation, Provenance
+from stationkeep_cli.prove.invariance import ODE
+
+x, y = sympy.symbols("x y", real=True)
+
+
+def _ob(formula) -> Obligation:
+    return Obligation(id="t/ob", formula=formula, description="d", provenance=Provenance("t"),
+                      kind="implication")
+
+
+def test_a_known_state_refutes_only_a_premise_it_falsifies_exactly():
+    state = {"x": sympy.Integer(-1)}
+    r = refuted_by(_ob(sympy.Implies(y >= 0, x >= 0)), [state])
+    assert r is not None and r.verdict is Verdict.REFUTED
+    assert r.counterexample == {"x": -1, "y": 0}            # y, not in the state: 0
+    assert refuted_by(_ob(sympy.Implies(y >= 0, x ** 2 >= 0)), [state]) is None   # true
+    assert refuted_by(_ob(sympy.Implies(y > 0, x >= 0)), [state]) is None  # y = 0: holds
+    assert refuted_by(_ob(x >= 0), []) is None
+
+
+def test_the_search_in_a_worker_proves_true_and_not_false_invariants():
+    prov = Provenance("t")
+    true_ode = ODE(field={x: -x, y: -y}, gens=(x, y))
+    out = invariance(true_ode, sympy.And(x ** 2 + y ** 2 <= 1, x >= 0), "t/a", prov, "z3",
+                     5.0, 20.0)
+    assert out["proved"]
+    false_ode = ODE(field={x: y, y: -x}, gens=(x, y))      # rotation: x >= 0 is left
+    out = invariance(false_ode, sympy.And(x ** 2 + y ** 2 <= 1, x >= 0), "t/b", prov, "z3",
+                     5.0, 20.0)
+    assert not out["proved"] and out["left_at"] is not None
