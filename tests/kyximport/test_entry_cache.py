@@ -93,6 +93,7 @@ def test_the_same_problem_under_another_name_is_decided_once(tmp_path, first_run
     assert text_keys(ARCHIVE, "s")[1] != text_keys(renamed, "s")[1]
 
 
+@pytest.mark.slow
 def test_a_damaged_record_is_a_miss(tmp_path, first_run):
     cache = kept(tmp_path, first_run)
     for p in (tmp_path / "c").rglob("*.json"):

@@ -392,6 +392,7 @@ def test_spec_errors(old, new, message):
 
 # -- the angle translation ---------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_angle_translation_is_exact_on_the_circle():
     """phi ~ c for thresholds c = k*pi/4, pi/6, pi/7 and two outside the range, checked at
     phi = j*pi/4 and j*pi/6 with (g, h) = (cos phi, sin phi), exactly."""

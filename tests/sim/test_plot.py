@@ -64,6 +64,7 @@ def test_plot_writes_an_image_that_follows_the_spec(tmp_path):
     assert 0 < _blue(_pixels(small)) < 0.8 * base
 
 
+@pytest.mark.slow
 def test_the_default_panels_depend_on_what_the_spec_provides(tmp_path):
     full, r = _plot(tmp_path, "--what", "invariants,jaulin")
     assert r.stdout.startswith(f"{tmp_path / 'out.png'}: invariants, jaulin (7 x 3.8 in)")
@@ -126,6 +127,7 @@ def test_areas_bracket_their_values():
     assert att.upper < v0.lower and v0.upper < jau.lower      # nested and sharper
 
 
+@pytest.mark.slow
 def test_areas_command(tmp_path):
     r = CliRunner().invoke(cli, ["areas", "--depth", "3", "--json"])
     assert r.exit_code == 0, r.stderr
