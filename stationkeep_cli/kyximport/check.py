@@ -53,6 +53,7 @@ from typing import Callable
 import sympy
 
 from ..backends.base import Result, Verdict, format_value
+from ..backends.simplify import split
 from ..errors import SpecError
 from ..maths.lie import atoms_nnf
 from ..obligation import Obligation, Provenance
@@ -76,6 +77,9 @@ UNKNOWN_BUDGET = 4
 # the invariant generator (generated.py) of an entry with no candidate proved: no new stage
 # after this many times --timeout (its worker is killed at about twice that)
 GENERATION_BUDGET = 4
+# a first-order premise H -> B_1 & ... & B_n is decided part by part (H -> B_i) when it has at
+# most this many parts (more: as one obligation)
+MAX_PARTS = 24
 
 
 # ------------------------------------------------------------------------------ the plan
@@ -90,6 +94,26 @@ class _Premise:
     method: str | None = None
     backends: tuple = ()
     unknown: bool = False     # not decided (a time limit, a solver that gave up)
+
+
+def _joined(ob_id: str, parts: list) -> Result:
+    """The result of an obligation from those of its parts (``_Planner.first_order``): proved
+    when every part is; else a part's counterexample (a state of the hypothesis violating that
+    part violates the whole), else an error, else unknown."""
+    if len(parts) == 1:
+        return parts[0]
+    backend = "+".join(sorted({b for r in parts for b in r.backend.split("+")} - {"-"})) or "-"
+    seconds = sum(r.seconds for r in parts)
+    if all(r.verdict is Verdict.PROVED for r in parts):
+        return Result(ob_id, backend, Verdict.PROVED, None,
+                      f"each of its {len(parts)} parts proved", seconds)
+    for v in (Verdict.REFUTED, Verdict.ERROR, Verdict.UNKNOWN):
+        bad = next((r for r in parts if r.verdict is v), None)
+        if bad is not None:
+            n = parts.index(bad) + 1
+            return Result(ob_id, bad.backend, v, bad.counterexample,
+                          f"part {n} of {len(parts)}: {bad.reason}", seconds)
+    return parts[0]  # pragma: no cover - every verdict is one of the above
 
 
 def _last_line(text) -> str:
@@ -144,6 +168,31 @@ class _Planner:
     def check_task(self, ob: Obligation) -> Task:
         return Task("stationkeep_cli.kyximport.tasks:check", (ob, self.backend, self.timeout),
                     self.timeout, label=ob.id)
+
+    def first_order(self, obs: list):
+        """Sub-plan: the first-order obligations ``obs`` decided part by part (``H -> B & C`` as
+        ``H -> B`` and ``H -> C``, the Decider's split: each part a task with its own time
+        limit, so that one hard conjunct does not hide the easy ones behind one time-out);
+        returns one Result per obligation (``_joined``)."""
+        tasks, spans = [], []
+        for ob in obs:
+            parts = split(ob.formula)
+            if not 1 < len(parts) <= MAX_PARTS:
+                parts = [ob.formula]
+            pieces = [ob] if len(parts) == 1 else [
+                dataclasses.replace(ob, id=f"{ob.id}/part{i}", formula=f)
+                for i, f in enumerate(parts, start=1)]
+            spans.append((len(tasks), len(tasks) + len(pieces)))
+            tasks += [self.check_task(o) for o in pieces]
+        values = yield tasks
+        results = []
+        for ob, (a, b) in zip(obs, spans):
+            parts = [_result_of(v, t.label) for v, t in zip(values[a:b], tasks[a:b])]
+            for r in parts:
+                if r.verdict is Verdict.UNKNOWN:
+                    self.unknown_spent += r.seconds or self.timeout
+            results.append(_joined(ob.id, parts))
+        return results
 
     def note(self, r: Result):
         if r.backend and r.backend not in ("-", "lzz"):
@@ -246,11 +295,8 @@ class _Planner:
         simple = [init, post] + extra
 
         def simple_plan():
-            values = yield [self.check_task(o) for o in simple]
-            out = []
-            for v, o in zip(values, simple):
-                out.append(self.premise_from(o.provenance.premise, _result_of(v, o.id)))
-            return out
+            results = yield from self.first_order(simple)
+            return [self.premise_from(o.provenance.premise, r) for o, r in zip(simple, results)]
 
         # the first-order premises first: when one fails, the invariance searches (the costly
         # part) would not make the candidate proved
