@@ -5,7 +5,8 @@ decision, from the formula to the verdict, runs in a persistent *worker* process
 Decider, reused; ``jobs`` of them, the number of cores by default), which the parent kills --
 with every process below it -- when the obligation's time limit (plus a small grace) has passed:
 the result is then UNKNOWN "time limit".  Ctrl-C (KeyboardInterrupt in the parent) kills every
-worker and re-raises at once.  Inside a worker, for one obligation:
+worker and re-raises at once.  Obligations and results cross the pipe through ``wire``
+(rebuilt as sent, not evaluated again).  Inside a worker, for one obligation:
 
 1. **exact simplification** (``simplify``): negation normal form with every atom ``p ~ 0`` in
    one sign, comparisons between numbers decided exactly (algebraic numbers included), an atom
@@ -74,7 +75,7 @@ import sympy
 from ..obligation import Obligation, Provenance
 from ..resources import cache_directory
 from .base import Result, Verdict, exact_sign, Undecided, falsifies
-from . import procs
+from . import procs, wire
 from .procs import Child, become_subreaper, kill_descendants, kill_tree
 from .simplify import (REVERSED, Simplifier, simplified_parts, simplify, split,  # noqa: F401
                        split_pairs)
@@ -116,6 +117,71 @@ def _signature(sym, atoms) -> tuple:
     return tuple(sorted(out, key=repr))
 
 
+_MISS = object()
+_ATOM_TERMS: dict = {}      # atom -> _atom_terms(atom), in a worker (atoms recur across parts)
+
+
+def _atom_terms(a):
+    """(symbols, [(coefficient, exponents)]) of an atom ``p ~ 0`` whose ``p = lhs - rhs`` is
+    already an expanded polynomial with rational coefficients, one term per summand of ``p``
+    (so ``expand`` and ``Poly`` would read the same terms): what ``_signature`` and ``_ctext``
+    read off it, without building a ``Poly``; None for any other atom (they then ask sympy)."""
+    hit = _ATOM_TERMS.get(a, _MISS)
+    if hit is not _MISS:
+        return hit
+    p = a.lhs - a.rhs
+    syms = sorted(p.free_symbols, key=lambda s: s.name)
+    out = None
+    if syms:
+        quick = _quick_terms(p, {s: i for i, s in enumerate(syms)})
+        if quick is not None and len(quick) == len(sympy.Add.make_args(p)):
+            out = (syms, quick)
+    if len(_ATOM_TERMS) > _ATOMS_MAX:
+        _ATOM_TERMS.clear()
+    _ATOM_TERMS[a] = out
+    return out
+
+
+def _signatures(syms, atoms) -> dict:
+    """symbol -> repr(_signature(symbol, atoms)), every symbol at once (one pass over the
+    atoms, their terms from ``_atom_terms``)."""
+    entries: dict = {s: [] for s in syms}
+    slow = []
+    for a in atoms:
+        info = _atom_terms(a)
+        if info is None:
+            slow.append(a)
+            continue
+        names, terms = info
+        kind = _KIND[a.rel_op]
+        for i, s in enumerate(names):
+            if s in entries:
+                entries[s].append((kind, len(terms), tuple(sorted(m[i] for _, m in terms))))
+    for s in syms:
+        if slow:
+            entries[s] += list(_signature(s, slow))
+        entries[s] = repr(tuple(sorted(entries[s], key=repr)))
+    return entries
+
+
+def _relations(f) -> set:
+    """``f.atoms(Relational)`` of a formula of connectives over polynomial relations (those
+    with ``_atom_terms``), read off the connectives only (sympy's walk, for anything else)."""
+    out: set = set()
+    todo = [f]
+    while todo:
+        g = todo.pop()
+        if isinstance(g, _REL):
+            if _atom_terms(g) is None:
+                return f.atoms(_REL)
+            out.add(g)
+        elif isinstance(g, (sympy.And, sympy.Or, sympy.Not, sympy.Implies)):
+            todo.extend(g.args)
+        elif g is not sympy.true and g is not sympy.false:
+            return f.atoms(_REL)
+    return out
+
+
 def _first_occurrence(text: str, syms) -> dict:
     names = {s.name: s for s in syms}
     pos: dict = {}
@@ -124,6 +190,28 @@ def _first_occurrence(text: str, syms) -> dict:
         if s is not None and s not in pos:
             pos[s] = i
     return pos
+
+
+def _atom_text(f, index: dict) -> str | None:
+    """``_ctext`` of an atom from ``_atom_terms``; None when it has no such terms."""
+    info = _atom_terms(f)
+    if info is None:
+        return None
+    names, quick = info
+    where = [index[s] for s in names]
+    full = len(index)
+    terms = []
+    for c, m in quick:
+        e = [0] * full
+        for j, k in zip(where, m):
+            if k:
+                e[j] = k
+        terms.append((tuple(e), c))
+    terms.sort(key=lambda t: t[0])
+    op = f.rel_op
+    if terms and terms[0][1] < 0:                       # p ~ 0 and -p ~' 0: one text
+        terms, op = [(e, -c) for e, c in terms], REVERSED[op]
+    return op + repr([(e, str(c)) for e, c in terms])
 
 
 def _ctext(f, index: dict) -> str:
@@ -137,6 +225,9 @@ def _ctext(f, index: dict) -> str:
         tag = "&" if isinstance(f, sympy.And) else "|"
         return tag + "(" + ",".join(sorted(_ctext(a, index) for a in f.args)) + ")"
     if isinstance(f, _REL):
+        quick = _atom_text(f, index)
+        if quick is not None:
+            return quick
         p = sympy.expand(f.lhs - f.rhs)
         gens = sorted(p.free_symbols, key=lambda s: index[s])
         if gens:
@@ -165,8 +256,7 @@ def canonical(f) -> tuple[str, list]:
     numbered in an order that depends on the formula's structure (degree signatures), names
     only breaking ties (by first occurrence in sympy's printing)."""
     syms = sorted(f.free_symbols, key=lambda s: s.name)
-    atoms = list(f.atoms(_REL))
-    sigs = {s: repr(_signature(s, atoms)) for s in syms}
+    sigs = _signatures(syms, _relations(f))
     if len(set(sigs.values())) < len(syms):
         pos = _first_occurrence(str(f), syms)
     else:
@@ -615,9 +705,36 @@ def qepcad_suits(f) -> bool:
 # the cache
 # ---------------------------------------------------------------------------------------
 
+def _quadratic_to_json(v):
+    """``a + b*sqrt(c)`` (rationals, ``c`` not a square, ``b != 0``) as the record
+    ``_value_to_json`` makes from its minimal polynomial, read off the form: the primitive
+    integer multiple of ``(x - a)**2 - b**2*c`` (leading coefficient positive), the root of
+    index 1 (the larger) when ``b > 0``; None for any other value (then sympy decides)."""
+    a, rest = v.as_coeff_Add()
+    b, root = rest.as_coeff_Mul()
+    if not (a.is_Rational and b.is_Rational and b != 0 and root.is_Pow
+            and root.exp is sympy.S.Half and root.base.is_Rational and root.base > 0):
+        return None
+    c = Fraction(int(root.base.p), int(root.base.q))
+    if math.isqrt(c.numerator) ** 2 == c.numerator and \
+            math.isqrt(c.denominator) ** 2 == c.denominator:
+        return None
+    a, b = Fraction(int(a.p), int(a.q)), Fraction(int(b.p), int(b.q))
+    coeffs = [Fraction(1), -2 * a, a * a - b * b * c]
+    scale = 1
+    for q in coeffs:
+        scale = scale * q.denominator // math.gcd(scale, q.denominator)
+    ints = [int(q * scale) for q in coeffs]
+    g = math.gcd(*ints)
+    return {"root": [str(k // g) for k in ints], "index": 1 if b > 0 else 0}
+
+
 def _value_to_json(v):
     if v.is_Rational:
         return {"q": str(v)}
+    quick = _quadratic_to_json(v)
+    if quick is not None:
+        return quick
     x = sympy.Symbol("x")
     if isinstance(v, sympy.CRootOf):
         poly, index = sympy.Poly(v.poly.as_expr().subs(v.poly.gens[0], x), x), int(v.index)
@@ -1057,7 +1174,7 @@ def _worker_main(conn) -> None:  # pragma: no cover - runs in the worker
     become_subreaper()
     while True:
         try:
-            msg = conn.recv()
+            msg = wire.loads(conn.recv_bytes())
         except (EOFError, OSError):
             break
         if msg is None:
@@ -1074,10 +1191,11 @@ def _worker_main(conn) -> None:  # pragma: no cover - runs in the worker
             if procs.SPAWNED != spawned:
                 kill_descendants()
         try:
-            conn.send((tid, out))
+            data = wire.dumps((tid, out))
         except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable value
-            conn.send((tid, (Result(ob_id, "decider", Verdict.UNKNOWN, None,
-                                    f"internal error: {exc}"), {})))
+            data = wire.dumps((tid, (Result(ob_id, "decider", Verdict.UNKNOWN, None,
+                                            f"internal error: {exc}"), {})))
+        conn.send_bytes(data)
     kill_descendants()
 
 
@@ -1221,7 +1339,8 @@ class Decider:
                     ob = obs[i]
                     t0 = time.monotonic()
                     limit = self._limit(ob)
-                    w.conn.send((i, ob.id, ob.closed_formula, ob.kind, {**cfg, "timeout_s": limit}))
+                    w.conn.send_bytes(wire.dumps((i, ob.id, ob.closed_formula, ob.kind,
+                                                  {**cfg, "timeout_s": limit})))
                     busy[w] = (i, t0, t0 + limit + GRACE_S)
                 now = time.monotonic()
                 wait_s = max(0.0, min(d for _, _, d in busy.values()) - now)
@@ -1232,7 +1351,7 @@ class Decider:
                     w = by_conn[conn]
                     i, t0, _ = busy.pop(w)
                     try:
-                        _tid, (res, info) = conn.recv()
+                        _tid, (res, info) = wire.loads(conn.recv_bytes())
                     except (EOFError, OSError):
                         res, info = Result(obs[i].id, self.backend, Verdict.UNKNOWN, None,
                                            "the worker process died"), {}

@@ -471,3 +471,38 @@ def test_the_head_start_decides_in_the_worker_and_rechecks_counterexamples():
     assert bad.verdict is Verdict.REFUTED and bad.backend == "z3"
     assert falsifies(bad_ob, bad.counterexample) is True
     assert decide.procs.SPAWNED == before
+
+
+def test_a_square_root_counterexample_is_stored_as_its_minimal_polynomial():
+    """The cache's record of a + b*sqrt(c) is read off the form (no minimal_polynomial): the
+    same record as sympy's minimal polynomial and root index give, and it loads back exactly."""
+    X = sympy.Symbol("x")
+    R = sympy.Rational
+    values = [sympy.sqrt(2), -sympy.sqrt(2) / 2, sympy.sqrt(7) / 4, R(1, 3) - 5 * sympy.sqrt(R(2, 3)),
+              R(-7, 2) + R(3, 4) * sympy.sqrt(5), 1 + sympy.sqrt(8)]
+    for v in values:
+        rec = decide._value_to_json(v)
+        poly = sympy.Poly(sympy.minimal_polynomial(v, X), X)
+        assert rec["root"] == [str(c) for c in poly.all_coeffs()]
+        roots = poly.real_roots(radicals=False)
+        i = rec["index"]
+        assert len(roots) == 2 and abs(sympy.N(roots[i] - v, 50)) < abs(sympy.N(roots[1 - i] - v))
+        assert decide._value_from_json(rec) - v == 0 or sympy.simplify(
+            decide._value_from_json(rec) - v) == 0
+    # not of that form: sympy's way (a cube root), or a rational
+    assert decide._quadratic_to_json(2 ** R(1, 3)) is None
+    assert decide._quadratic_to_json(sympy.sqrt(4, evaluate=False)) is None
+    assert decide._value_to_json(R(3, 4)) == {"q": "3/4"}
+
+
+def test_canonical_text_is_the_same_from_the_quick_terms_and_from_poly():
+    """The canonical text read off an atom's own terms (no Poly) is the one Poly gives: here
+    an atom with a sqrt coefficient (Poly's way) beside polynomial ones (the quick way)."""
+    x, y = sympy.symbols("x y")
+    f = sympy.And(x ** 2 - 2 * x * y >= 0, sympy.sqrt(2) * y - x < 0, sympy.Eq(3 - y ** 2, 0))
+    text, order = decide.canonical(f)
+    g = f.xreplace({x: y, y: x})                      # renamed: the same text
+    assert decide.canonical(g)[0] == text
+    assert [s.name for s in decide.canonical(g)[1]] == [s.name for s in order][::-1]
+    h = sympy.And(x ** 2 - 2 * x * y > 0, sympy.sqrt(2) * y - x < 0, sympy.Eq(3 - y ** 2, 0))
+    assert decide.canonical(h)[0] != text             # another formula: another text
