@@ -58,6 +58,19 @@ class Interrupted(Exception):
         self.outcomes = outcomes
 
 
+def _send(conn, obj) -> None:
+    """A message through ``backends.wire`` (sympy formulas rebuilt as sent, not evaluated
+    again: unpickling re-ran every comparison's assumption queries and every And's sorting,
+    about 2 ms per obligation in a worker -- more than deciding most of them)."""
+    from ..backends import wire
+    conn.send_bytes(wire.dumps(obj))
+
+
+def _recv(conn):
+    from ..backends import wire
+    return wire.loads(conn.recv_bytes())
+
+
 def _call(fn: str, args: tuple):
     module, _, name = fn.partition(":")
     return getattr(importlib.import_module(module), name)(*args)
@@ -78,7 +91,7 @@ def _worker_main(conn):  # pragma: no cover - runs in the child
                 if os.getppid() != parent:
                     _worker_exit()
                     return
-            msg = conn.recv()
+            msg = _recv(conn)
         except (EOFError, OSError):
             _worker_exit()
             return
@@ -92,9 +105,9 @@ def _worker_main(conn):  # pragma: no cover - runs in the child
         except BaseException:  # noqa: BLE001 - report every failure to the parent
             value = TaskFailed("error", traceback.format_exc(limit=8))
         try:
-            conn.send((task_id, value, time.perf_counter() - start, time.process_time() - cpu))
+            _send(conn, (task_id, value, time.perf_counter() - start, time.process_time() - cpu))
         except Exception:  # noqa: BLE001 - e.g. an unpicklable value
-            conn.send((task_id, TaskFailed("error", traceback.format_exc(limit=8)),
+            _send(conn, (task_id, TaskFailed("error", traceback.format_exc(limit=8)),
                        time.perf_counter() - start, time.process_time() - cpu))
 
 
@@ -148,7 +161,7 @@ class _Worker:
 
     def stop(self):
         try:
-            self.conn.send(None)
+            _send(self.conn, None)
         except Exception:  # noqa: BLE001
             pass
         self.proc.join(timeout=1)
@@ -259,7 +272,7 @@ class _Pool:
             self.next_id += 1
             now = time.monotonic()
             w.task = (self.next_id, key, i, t, now + t.limit + GRACE_S, now)
-            w.conn.send((self.next_id, t.fn, t.args))
+            _send(w.conn, (self.next_id, t.fn, t.args))
 
     def collect(self, plans: _Plans):
         """Wait for a result or the first deadline; deliver results, kill overdue workers."""
@@ -274,7 +287,7 @@ class _Pool:
     def _receive(self, w: _Worker, plans: _Plans):
         """Deliver the result a worker sent (a worker that died is replaced: an error)."""
         try:
-            task_id, value, elapsed, used = w.conn.recv()
+            task_id, value, elapsed, used = _recv(w.conn)
         except (EOFError, OSError):
             # the worker died (e.g. out of memory): replace it
             _, key, i, t, _, started = w.task

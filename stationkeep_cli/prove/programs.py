@@ -46,10 +46,12 @@ from __future__ import annotations
 import itertools
 import time
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Callable, Generator
 
 import sympy
-from sympy.logic.boolalg import Boolean
+from sympy.core.relational import Relational
+from sympy.logic.boolalg import Boolean, BooleanFunction
 
 from ..backends.base import Result, Verdict
 from ..obligation import Obligation, Provenance, implication
@@ -59,7 +61,8 @@ from .plans import parallel
 __all__ = ["Assign", "AssignAny", "Test", "Seq", "Choice", "Loop", "Evolve", "Box",
            "Connective", "Forall", "InvarianceQuestion", "InvarianceAnswer", "ProofOutcome",
            "Refutation", "bound_variables", "discrete_wp", "is_first_order", "map_formulas", "proof_plan",
-           "refutation_plan", "Candidate", "CandidateRequest", "drive_program", "RunQuestion"]
+           "refutation_plan", "Candidate", "CandidateRequest", "drive_program", "RunQuestion",
+           "substituted"]
 
 MAX_QUESTIONS = 400        # premises one proof may ask; beyond that the rest are unknown
 MAX_UNKNOWN = 8            # premises that ended unknown (time limits) before the rest are not asked
@@ -292,6 +295,32 @@ class Refutation:
 _SOLUTIONS: dict = {}
 
 
+# facts -> their conjunction (the states of one proof share their facts: And sorts them)
+_CONDITIONS: dict = {}
+
+
+def substituted(f, mapping: dict):
+    """``f.xreplace(mapping)`` with the comparisons rebuilt unevaluated, as the archives'
+    formulas are built (kyx/to_sympy.py): sympy's evaluation of a comparison asks the
+    assumptions system whether it is decided (``v___3**2 - 2*b*x >= 0`` over real symbols),
+    which was most of the CPU of a box-fragment plan.  Only a comparison of two numbers is
+    folded to true or false; the connectives are rebuilt as usual.  The formula means the
+    same: a comparison that sympy would have decided is left to the deciders."""
+    if isinstance(f, Relational):
+        lhs, rhs = f.lhs.xreplace(mapping), f.rhs.xreplace(mapping)
+        if lhs is f.lhs and rhs is f.rhs:
+            return f
+        if lhs.is_number and rhs.is_number:
+            return f.func(lhs, rhs)
+        return f.func(lhs, rhs, evaluate=False)
+    if isinstance(f, BooleanFunction):
+        args = [substituted(a, mapping) for a in f.args]
+        if all(a is b for a, b in zip(args, f.args)):
+            return f
+        return f.func(*args)
+    return f.xreplace(mapping)
+
+
 @dataclass(frozen=True)
 class _State:
     values: tuple = ()        # ((var, term), ...)
@@ -299,7 +328,11 @@ class _State:
     exact: bool = True        # every fact is exactly what the run knows (no weakening)
 
     def of(self, f):
-        return f.xreplace(dict(self.values)) if self.values else f
+        return substituted(f, self.mapping) if self.values else f
+
+    @cached_property
+    def mapping(self) -> dict:
+        return dict(self.values)
 
     def set(self, var, term) -> "_State":
         vals = dict(self.values)
@@ -311,7 +344,12 @@ class _State:
         return replace(self, facts=self.facts + new, exact=self.exact and exact)
 
     def condition(self) -> Boolean:
-        return sympy.And(*self.facts)
+        known = _CONDITIONS.get(self.facts)
+        if known is None:
+            if len(_CONDITIONS) >= 4096:
+                _CONDITIONS.clear()
+            known = _CONDITIONS[self.facts] = sympy.And(*self.facts)
+        return known
 
 
 @dataclass(frozen=True)

@@ -151,3 +151,16 @@ def test_discrete_wp_and_bound_variables():
     assert sympy.simplify(wp.subs({x: -5, y: -1})) == sympy.false
     assert discrete_wp([AssignAny(x)], x >= 0) is None
     assert bound_variables(Seq((prog, Evolve(((v, g),))))) == {x, y, v}
+
+
+def test_substitution_keeps_comparisons_unevaluated_and_folds_numbers():
+    from stationkeep_cli.prove.programs import substituted
+    a = sympy.Symbol("a___1", real=True)
+    f = sympy.And(sympy.Ge(x, 0, evaluate=False), sympy.Lt(y, 1, evaluate=False))
+    # x -> a**2: sympy would decide a**2 >= 0 over a real a; here it stays a comparison
+    g = substituted(f, {x: a ** 2})
+    assert g == sympy.And(sympy.Ge(a ** 2, 0, evaluate=False), sympy.Lt(y, 1, evaluate=False))
+    # numbers on both sides are folded, both ways
+    assert substituted(f, {x: sympy.Integer(2), y: sympy.Integer(0)}) is sympy.true
+    assert substituted(f, {x: sympy.Integer(-2)}) is sympy.false
+    assert substituted(f, {}) is f and substituted(f, {v: a}) is f
