@@ -408,6 +408,7 @@ class ReachabilityBuilder:
         self.flows: dict = {}
         self.darboux: dict = {}
         self.children: dict = {}      # mode name -> the child running its Darboux search
+        self.pending: list = []       # modes whose Darboux search is still to start
         self.summaries: dict = {}
 
     def _all_formulas(self):
@@ -660,6 +661,7 @@ class ReachabilityBuilder:
         if args is not None:
             child = self.children.pop(mode.name, None)
             got = await_child(child, DARBOUX_SECONDS + 5.0) if child is not None else None
+            self._start_next_darboux()
             out = got[1] if got is not None and got[0] == "ok" else _darboux_candidates(*args)
         self.darboux[mode.name] = out
         return out
@@ -685,19 +687,30 @@ class ReachabilityBuilder:
         return (mode.field, state, self.model.constants, eqs) if state else None
 
     def start_darboux(self):
-        """Start the Darboux search of every lemma's mode in a contained child process
-        (backends/procs): it runs beside the builder, which takes the answer when the
-        existence search asks for it (darboux_pairs), or kills it (stop_darboux)."""
+        """Start the Darboux search of the lemmas' modes in contained child processes
+        (backends/procs), one at a time in the order the lemmas come: each runs beside the
+        builder, which takes the answer when the existence search asks for it (darboux_pairs)
+        and then starts the next mode's, or kills it (stop_darboux).  One at a time: the
+        builder asks for the first mode's answer soon, and two searches would share the one
+        core the builder leaves."""
+        self.pending = [lem.mode for lem in self.R.lemmas.values()]
+        self._start_next_darboux()
+
+    def _start_next_darboux(self):
         from ..backends.procs import Child
-        for lem in self.R.lemmas.values():
-            name = lem.mode.name
-            if name in self.children or name in self.darboux:
+        if self.children:
+            return
+        while self.pending:
+            mode = self.pending.pop(0)
+            if mode.name in self.children or mode.name in self.darboux:
                 continue
-            args = self._darboux_args(lem.mode)
+            args = self._darboux_args(mode)
             if args is not None:
-                self.children[name] = Child(_darboux_candidates, *args)
+                self.children[mode.name] = Child(_darboux_candidates, *args)
+                return
 
     def stop_darboux(self):
+        self.pending = []
         for child in self.children.values():
             child.kill()
         self.children.clear()
