@@ -184,17 +184,45 @@ def refuted_by(ob: Obligation, states: list) -> Result | None:
     """REFUTED when one of ``states`` (symbols it lacks set to 0) falsifies ``ob`` exactly
     (``backends.base.falsifies``), else None.  The premises of one search share most of their
     hypotheses (the domain, the context, the cuts), so a state where dW's premise fails often
-    refutes the next rule's, or the same rule's after a cut: no solver is asked."""
+    refutes the next rule's, or the same rule's after a cut: no solver is asked.  The symbols
+    of the conclusion that no hypothesis mentions may take other values too (``VARIANTS``):
+    the state still satisfies the hypotheses (dW's ``Q -> J`` for a J about variables that the
+    domain does not constrain)."""
     from ..backends.base import falsifies
     names = {s.name for s in ob.closed_formula.free_symbols}
+    free = None
     for state in states:
         if not names & state.keys():
             continue
         full = {n: state.get(n, sympy.Integer(0)) for n in names}
         if falsifies(ob, full) is True:
-            return Result(ob.id, "exact", Verdict.REFUTED, full,
-                          "falsified exactly by a state that falsified an earlier premise")
+            return _reused(ob, full)
+        if free is None:
+            free = _unconstrained(ob.closed_formula)
+        for v in VARIANTS if free else ():
+            other = dict(full)
+            other.update({n: v for n in free})
+            if falsifies(ob, other) is True:
+                return _reused(ob, other)
     return None
+
+
+VARIANTS = tuple(sympy.Rational(v) for v in ("-1", "1", "-2", "2", "10", "-10", "1/2", "-1/2"))
+
+
+def _reused(ob: Obligation, state: dict) -> Result:
+    return Result(ob.id, "exact", Verdict.REFUTED, state,
+                  "falsified exactly by a state that falsified an earlier premise")
+
+
+def _unconstrained(f) -> list:
+    """The names of the symbols of the conclusion of ``f`` (``h1 -> (h2 -> c)``) that no
+    hypothesis mentions."""
+    hyps: set = set()
+    while isinstance(f, sympy.Implies):
+        h, f = f.args
+        hyps |= h.free_symbols
+    return sorted(s.name for s in f.free_symbols - hyps)
 
 
 def invariance(ode, inv, prefix: str, provenance: Provenance, backend: str, timeout: float,

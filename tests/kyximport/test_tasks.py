@@ -28,6 +28,15 @@ def test_a_known_state_refutes_only_a_premise_it_falsifies_exactly():
     assert refuted_by(_ob(x >= 0), []) is None
 
 
+def test_symbols_no_hypothesis_mentions_take_other_values():
+    state = {"x": sympy.Integer(0), "y": sympy.Integer(0)}
+    r = refuted_by(_ob(sympy.Implies(y >= 0, x >= -1)), [state])    # holds at x = 0
+    assert r is not None and r.counterexample["y"] == 0
+    assert not r.counterexample["x"] >= -1
+    # x in the hypothesis: not varied (the state might leave the hypothesis)
+    assert refuted_by(_ob(sympy.Implies(sympy.And(y >= 0, x >= 0), x >= -1)), [state]) is None
+
+
 def test_the_search_in_a_worker_proves_true_and_not_false_invariants():
     prov = Provenance("t")
     true_ode = ODE(field={x: -x, y: -y}, gens=(x, y))
