@@ -133,7 +133,8 @@ def _poly_text(poly) -> str:
     return to_infix(poly.as_expr())
 
 
-def falsifies(ob: Obligation, values: Mapping[str, sympy.Expr]) -> bool | None:
+def falsifies(ob: Obligation, values: Mapping[str, sympy.Expr],
+              symbols=None) -> bool | None:
     """Does the state falsify the obligation?  Exact: substitute and decide each comparison
     on algebraic numbers with sympy (signs of algebraic numbers are decided by isolating
     intervals refined until they exclude zero, or by an exact zero test).  None: could not
@@ -141,9 +142,13 @@ def falsifies(ob: Obligation, values: Mapping[str, sympy.Expr]) -> bool | None:
     not a sum of square roots (a root of a cubic; several symbols may share it) is decided in
     that value's number field:
     a comparison's polynomial in it is reduced by its minimal polynomial (zero iff the
-    remainder is), instead of a minimal polynomial per comparison."""
+    remainder is), instead of a minimal polynomial per comparison.
+
+    ``symbols``: the closed formula's free symbols, when the caller has them (a caller that
+    tries many states on one obligation)."""
+    formula = ob.closed_formula
     subs = {}
-    for sym in ob.closed_formula.free_symbols:
+    for sym in formula.free_symbols if symbols is None else symbols:
         if sym.name not in values:
             return None
         subs[sym] = values[sym.name]
@@ -155,7 +160,7 @@ def falsifies(ob: Obligation, values: Mapping[str, sympy.Expr]) -> bool | None:
                 ">=": s >= 0}[rel.rel_op]
 
     try:
-        value = truth(ob.closed_formula, atom)
+        value = truth(formula, atom)
     except (Undecided, ValueError):
         return None
     return value is False

@@ -189,25 +189,37 @@ def refuted_by(ob: Obligation, states: list) -> Result | None:
     the state still satisfies the hypotheses (dW's ``Q -> J`` for a J about variables that the
     domain does not constrain)."""
     from ..backends.base import falsifies
-    names = {s.name for s in ob.closed_formula.free_symbols}
-    free = None
+    syms = ob.closed_formula.free_symbols
+    names = {s.name for s in syms}
+    split = None
     for state in states:
         if not names & state.keys():
             continue
         full = {n: state.get(n, sympy.Integer(0)) for n in names}
-        if falsifies(ob, full) is True:
+        if falsifies(ob, full, syms) is True:
             return _reused(ob, full)
-        if free is None:
-            free = _unconstrained(ob.closed_formula)
+        if split is None:
+            split = _unconstrained(ob)
+        conclusion, free = split
         for v in VARIANTS if free else ():
             other = dict(full)
             other.update({n: v for n in free})
-            if falsifies(ob, other) is True:
-                return _reused(ob, other)
+            if falsifies(conclusion, other) is True:
+                if falsifies(ob, other, syms) is True:
+                    return _reused(ob, other)
+                break       # the conclusion fails and the whole does not: a hypothesis fails
     return None
 
 
 VARIANTS = tuple(sympy.Rational(v) for v in ("-1", "1", "-2", "2", "10", "-10", "1/2", "-1/2"))
+
+
+def _seed_states(ode, inv) -> list:
+    """Two states tried on a search's premises before any has failed: every symbol 0, every
+    symbol 1 (with ``VARIANTS`` for the unconstrained ones, they refute about 40% of the first
+    dW premises, which otherwise each cost a solver call)."""
+    syms = sympy.And(inv, ode.domain, ode.context).free_symbols | set(ode.field)
+    return [{s.name: sympy.Integer(k) for s in syms} for k in (0, 1)]
 
 
 def _reused(ob: Obligation, state: dict) -> Result:
@@ -215,14 +227,15 @@ def _reused(ob: Obligation, state: dict) -> Result:
                   "falsified exactly by a state that falsified an earlier premise")
 
 
-def _unconstrained(f) -> list:
-    """The names of the symbols of the conclusion of ``f`` (``h1 -> (h2 -> c)``) that no
-    hypothesis mentions."""
-    hyps: set = set()
+def _unconstrained(ob: Obligation) -> tuple:
+    """(the conclusion ``c`` of the closed formula ``h1 -> (h2 -> c)`` as an obligation, the
+    names of its symbols that no hypothesis mentions)."""
+    f, mentioned = ob.closed_formula, set()
     while isinstance(f, sympy.Implies):
         h, f = f.args
-        hyps |= h.free_symbols
-    return sorted(s.name for s in f.free_symbols - hyps)
+        mentioned |= h.free_symbols
+    free = sorted(s.name for s in f.free_symbols - mentioned)
+    return Obligation(ob.id, f, "", ob.provenance, ob.kind), free
 
 
 def invariance(ode, inv, prefix: str, provenance: Provenance, backend: str, timeout: float,
@@ -245,6 +258,7 @@ def invariance(ode, inv, prefix: str, provenance: Provenance, backend: str, time
     unknown_s = 0.0
     used: set = set()
     states: list = []         # the last states that falsified a premise of this search
+    seeds = _seed_states(ode, inv)
     try:
         batch = next(plan)
         while True:
@@ -260,7 +274,7 @@ def invariance(ode, inv, prefix: str, provenance: Provenance, backend: str, time
                                           f"({budget:g} s) is used up"))
                     continue
                 t0 = _time.monotonic()
-                r = refuted_by(ob, states)
+                r = refuted_by(ob, states + seeds)
                 if r is None:
                     r = _discharge(ob, backend, min(timeout, left))
                 if r.verdict is Verdict.UNKNOWN:
