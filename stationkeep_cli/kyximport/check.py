@@ -10,15 +10,21 @@ parts ``J_1 & ... & J_n``), ``C`` the parameter facts, ``Q_m``/``G_m`` the domai
                     shared proof search of prove/invariance.py (the rules of skverify check):
                     dW, dI, Darboux (dbx), barrier, differential cuts, and the complete LZZ
                     criterion -- in one worker task per mode (tasks.invariance), with a time
-                    budget of INVARIANCE_BUDGET x timeout
+                    budget of INVARIANCE_BUDGET x its limit per obligation
   post              one ODE:  C & Q & J -> post         loop:  C & J -> post
 
-The candidates are tried in order until one is proved; once an entry has spent UNKNOWN_BUDGET x
-timeout in obligations that ended unknown, the remaining candidates are not tried (unknown).
-When none is proved and no short counterexample run is found (exactly, by LZZ), an invariant is
-generated (generated.py, prove/invgen.py) and checked like the others (``--no-hints`` drops the
-given ones first); only when that fails too are runs simulated (prove/runs.py: numerical
-integration, the costly search), a certified one making the entry false.
+A first-order premise ``H -> B_1 & ... & B_n`` is decided part by part (``H -> B_i``, each with
+its own limit, as the Decider splits).  The candidates are tried in order until one is proved,
+first with a short limit per obligation (``quick``: QUICK_SHARE x timeout); when none is proved
+and no short counterexample run is found (exactly, by LZZ), the candidates that failed by time
+limits alone are tried again with the full --timeout (iterative deepening: the time-outs of
+hopeless premises cost the short limit, and a provable candidate is reached before them); then
+an invariant is generated (generated.py, prove/invgen.py) and checked like the others
+(``--no-hints`` drops the given ones first); only when that fails too are runs simulated
+(prove/runs.py: numerical integration, the costly search), a certified one making the entry
+false.  One budget per entry, ENTRY_BUDGET x timeout, covers every phase: once its obligations
+that ended unknown have taken that long, no more candidates, deepening or generation are tried,
+and the verdict is unknown (never not proved: not every method was really tried).
 
 Verdicts (of the entry, a claim; its obligations are only the premises of one method):
 
@@ -41,7 +47,8 @@ A premise that fails (dI, say) means only "not proved by this method": it is nev
 LZZ conditions are exact, so their counterexample is a state where the invariant is really
 left -- still no counterexample to the problem (the initial states may never reach it).
 
-One piece (about 760 lines): the planner of one entry and the archive driver share the Outcome vocabulary.
+One piece (about 900 lines): the planner of one entry (its phases share one time budget) and the
+archive driver share the Outcome vocabulary.
 """
 from __future__ import annotations
 
@@ -68,14 +75,21 @@ __all__ = ["Outcome", "ArchiveReport", "plan_entry", "check_archive", "check_imp
            "kept_outcomes", "ArchiveError", "read_archive",
            "roundtrip_problems", "VERDICTS"]
 
-# the invariance search of one mode may decide obligations for this many times --timeout
-# (then the rest are unknown); its worker is killed --timeout (+ grace) later
+# the invariance search of one mode may decide obligations for this many times its limit per
+# obligation (then the rest are unknown); its worker is killed one limit (+ grace) later
 INVARIANCE_BUDGET = 4
-# once the invariance searches of an entry have spent this many times --timeout in obligations
-# that ended unknown, its remaining invariant candidates are not tried (verdict unknown)
-UNKNOWN_BUDGET = 4
+# one budget per entry, over all its phases (candidates at the short limit, then at the full
+# one, the generator): once its obligations that ended unknown (time limits) have taken this
+# many times --timeout, nothing more is tried that could end so (the verdict is then unknown)
+ENTRY_BUDGET = 3
+# the short limit per obligation of the first pass over the candidates (and of the generator's
+# obligations): this share of --timeout, at least QUICK_MIN_S; the full --timeout only in the
+# second pass, for candidates that failed by a time limit alone (iterative deepening)
+QUICK_SHARE = 0.1
+QUICK_MIN_S = 0.5
 # the invariant generator (generated.py) of an entry with no candidate proved: no new stage
-# after this many times --timeout (its worker is killed at about twice that)
+# after this many times --timeout, at most what is left of ENTRY_BUDGET (its worker is killed at
+# about twice that)
 GENERATION_BUDGET = 4
 # a first-order premise H -> B_1 & ... & B_n is decided part by part (H -> B_i) when it has at
 # most this many parts (more: as one obligation)
@@ -144,8 +158,11 @@ class _Planner:
         self.gens = imp.symbols
         self.names = {s: imp.dl_names.get(s, s.name) for s in imp.symbols}
         self.backends_used: set = set()
-        self.unknown_spent = 0.0          # seconds of this entry's searches that ended unknown
-        self.skipped: list = []           # candidates not tried (UNKNOWN_BUDGET used up)
+        self.unknown_spent = 0.0          # seconds of this entry's obligations that ended unknown
+        self.skipped: list = []           # candidates not tried (ENTRY_BUDGET used up)
+        self.gave_up: list = []           # phases cut short for want of budget (verdict unknown)
+        self.deep: set = set()            # the candidates (numbers) tried with every rule
+        self.quick = min(timeout, max(QUICK_MIN_S, QUICK_SHARE * timeout))
 
     # -- helpers -------------------------------------------------------------------------
     def text(self, f) -> str:
@@ -165,11 +182,16 @@ class _Planner:
                                                 mode=mode),
                           kind=kind)
 
-    def check_task(self, ob: Obligation) -> Task:
-        return Task("stationkeep_cli.kyximport.tasks:check", (ob, self.backend, self.timeout),
-                    self.timeout, label=ob.id)
+    def left(self) -> float:
+        """Seconds of ENTRY_BUDGET not yet spent in obligations that ended unknown."""
+        return ENTRY_BUDGET * self.timeout - self.unknown_spent
 
-    def first_order(self, obs: list):
+    def check_task(self, ob: Obligation, limit: float | None = None) -> Task:
+        limit = self.timeout if limit is None else limit
+        return Task("stationkeep_cli.kyximport.tasks:check", (ob, self.backend, limit),
+                    limit, label=ob.id)
+
+    def first_order(self, obs: list, limit: float | None = None):
         """Sub-plan: the first-order obligations ``obs`` decided part by part (``H -> B & C`` as
         ``H -> B`` and ``H -> C``, the Decider's split: each part a task with its own time
         limit, so that one hard conjunct does not hide the easy ones behind one time-out);
@@ -183,14 +205,14 @@ class _Planner:
                 dataclasses.replace(ob, id=f"{ob.id}/part{i}", formula=f)
                 for i, f in enumerate(parts, start=1)]
             spans.append((len(tasks), len(tasks) + len(pieces)))
-            tasks += [self.check_task(o) for o in pieces]
+            tasks += [self.check_task(o, limit) for o in pieces]
         values = yield tasks
         results = []
         for ob, (a, b) in zip(obs, spans):
             parts = [_result_of(v, t.label) for v, t in zip(values[a:b], tasks[a:b])]
             for r in parts:
                 if r.verdict is Verdict.UNKNOWN:
-                    self.unknown_spent += r.seconds or self.timeout
+                    self.unknown_spent += r.seconds or (limit or self.timeout)
             results.append(_joined(ob.id, parts))
         return results
 
@@ -215,12 +237,15 @@ class _Planner:
             return sympy.And(self.C, imp.pre)
         return sympy.And(self.C, imp.pre, imp.modes[0].domain)
 
-    def invariance(self, cand: Candidate, mode, prefix: str):
+    def invariance(self, cand: Candidate, mode, prefix: str, limit: float, deep: bool):
         """Sub-plan: is the candidate (with the mode's cuts) invariant in ``mode``?  Decided by
         the shared proof search (prove/invariance.py: dW, dI, dbx, barrier, differential cuts,
         LZZ), the same rules as ``skverify check``, run in one worker task (tasks.invariance:
-        building its obligations can take long, and must not hold up the parent).  Returns a
-        _Premise."""
+        building its obligations can take long, and must not hold up the parent), each
+        obligation with ``limit``, the search with INVARIANCE_BUDGET x limit (at most what is
+        left of the entry's budget, at least one limit; its worker is killed then: every
+        obligation it decides ends by then, only building them may go on); not ``deep``: the cheap rules only (a
+        failure is then unknown: LZZ is left for the second pass).  Returns a _Premise."""
         from ..prove.invariance import ODE
         imp = self.imp
         chain = tuple(mode.cuts) + tuple(cand.parts) if imp.loop else tuple(cand.parts)
@@ -229,10 +254,11 @@ class _Planner:
         ode = ODE(field=dict(mode.field), domain=mode.domain, context=self.C,
                   gens=tuple(self.gens), mode=mode.name)
         prov = Provenance("kyx", lemma=imp.spec_name, premise=name, mode=mode.name)
+        budget = min(INVARIANCE_BUDGET * limit, max(limit, self.left()))
         task = Task("stationkeep_cli.kyximport.tasks:invariance",
                     (ode, S, f"{imp.spec_name}/{prefix}/{mode.name}", prov, self.backend,
-                     self.timeout, INVARIANCE_BUDGET * self.timeout),
-                    (INVARIANCE_BUDGET + 1) * self.timeout, label=f"{prefix}/{mode.name}/step")
+                     limit, budget, "auto" if deep else "cheap"),
+                    budget, label=f"{prefix}/{mode.name}/step")
         (out,) = yield [task]
         if isinstance(out, TaskFailed):
             if out.kind == "timeout":
@@ -253,8 +279,10 @@ class _Planner:
                             self.cex_text(cex), "lzz")
         cex = next((f[4] for f in out["failures"] if f[4]), None)
         reason = self._failure_text(out["failures"]) or "no rule applies"
+        if not deep:
+            reason += "; LZZ not tried yet"
         return _Premise(name, False, False, f"not shown invariant: {reason}",
-                        self.cex_text(cex), unknown=out["unknown"])
+                        self.cex_text(cex), unknown=out["unknown"] or not deep)
 
     def _failure_text(self, failures) -> str:
         """Each rule tried and its first failing premise (states in the archive's names)."""
@@ -272,9 +300,15 @@ class _Planner:
                 parts.append(f"{rule}: {short} {verdict.lower()} ({_last_line(reason)})")
         return "; ".join(parts)
 
-    def candidate(self, cand: Candidate, n: int):
-        """Sub-plan: every premise of one candidate; returns (ok, [failed _Premise], methods)."""
+    def candidate(self, cand: Candidate, n: int, deep: bool = False, first_order: bool = True):
+        """Sub-plan: every premise of one candidate (``first_order`` False: its first-order
+        premises are known to hold); at first (not ``deep``) each obligation with the short
+        limit ``quick`` and the cheap invariance rules only, ``deep``: the full --timeout and
+        every rule (LZZ too).  Returns (ok, [failed _Premise], methods)."""
         imp = self.imp
+        limit = self.timeout if deep else self.quick
+        if deep:
+            self.deep.add(n)
         prefix = f"c{n}"
         J = cand.invariant
         Q = imp.modes[0].domain if not imp.loop else sympy.true
@@ -292,17 +326,17 @@ class _Planner:
                     sympy.Implies(sympy.And(self.C, J, *m.guards, m.domain), sympy.And(*m.cuts)),
                     f"the @invariant cuts of {m.name} hold when it starts", f"{m.name}/cuts-init",
                     "implication", m.name))
-        simple = [init, post] + extra
+        simple = [init, post] + extra if first_order else []
 
         def simple_plan():
-            results = yield from self.first_order(simple)
+            results = yield from self.first_order(simple, limit)
             return [self.premise_from(o.provenance.premise, r) for o, r in zip(simple, results)]
 
         # the first-order premises first: when one fails, the invariance searches (the costly
         # part) would not make the candidate proved
         premises = yield from simple_plan()
         if all(p.ok for p in premises):
-            premises += yield from parallel([self.invariance(cand, m, prefix)
+            premises += yield from parallel([self.invariance(cand, m, prefix, limit, deep)
                                              for m in imp.modes])
         failed = [p for p in premises if not p.ok]
         methods = {p.name.split("/")[0]: p.method for p in premises if p.name.endswith("/step")}
@@ -326,6 +360,8 @@ class _Planner:
         (v,) = yield [self.check_task(ob)]
         r = _result_of(v, ob.id)
         self.note(r)
+        if r.verdict is Verdict.UNKNOWN:
+            self.unknown_spent += r.seconds or self.timeout
         return r, what
 
     def short_runs(self):
@@ -398,6 +434,9 @@ class _Planner:
         refuted, _ = yield from self._counterexample_run(base, simulate=False)
         if refuted is not None:
             return refuted
+        winner = yield from self._deepened(tried, given=True)
+        if winner is not None:
+            return self._proved(winner, tried, base)
         why = ""
         if self.generate:
             gen, why = yield from self._generated(tried)
@@ -408,31 +447,45 @@ class _Planner:
                     out.reason += (f"; the given invariant {self.text(given[0].invariant)} "
                                    f"({given[0].source}) is not shown inductive")
                 return out
+        # the guesses with every rule last (their atoms were the generator's first candidates)
+        winner = yield from self._deepened(tried, given=False)
+        if winner is not None:
+            return self._proved(winner, tried, base)
         refuted, sim = yield from self._counterexample_run(base, short=False)
         if refuted is not None:
             return refuted
         out = self._not_proved(tried, sim, base)
-        if why:
+        if why and why not in out.reason:
             out.reason += f"; {why}"
         return out
 
     def _generated(self, tried: list):
         """Sub-plan: no candidate is proved and no counterexample found: an invariant generated
-        by prove/invgen.py (generated.py, in a worker, GENERATION_BUDGET x timeout), then checked
-        like every candidate; returns (it when proved -- it joins imp.candidates -- or None,
-        why not)."""
+        by prove/invgen.py (generated.py, in a worker, GENERATION_BUDGET x timeout at most, and
+        no more than is left of the entry's budget; its obligations at the short limit), then
+        checked like every candidate; returns (it when proved -- it joins imp.candidates -- or
+        None, why not)."""
         from .generated import generated_candidate
+        budget = min(GENERATION_BUDGET * self.timeout, self.left())
+        if budget < self.quick:
+            self.gave_up.append(f"no invariant generated: {self.unknown_spent:.0f} s of time "
+                                f"limits already spent")
+            return None, self.gave_up[-1]
         task = Task("stationkeep_cli.kyximport.generated:generated_task",
-                    (self.imp, self.backend, self.timeout, GENERATION_BUDGET * self.timeout),
-                    (2 * GENERATION_BUDGET + 1) * self.timeout, label="generated")
+                    (self.imp, self.backend, self.quick, budget),
+                    2 * budget + self.timeout, label="generated")
         (out,) = yield [task]
         if isinstance(out, TaskFailed):
+            if out.kind == "timeout":
+                self.unknown_spent += task.limit
+                self.gave_up.append("the invariant generator ran out of time")
             return None, f"the invariant generator did not finish ({out.kind})"
+        self.unknown_spent += out.get("unknown_seconds", 0.0)
         cand = generated_candidate(out)
         if cand is None:
             return None, f"no invariant generated: {out['reason']}"
         self.imp.candidates.append(cand)
-        res = yield from self.candidate(cand, len(self.imp.candidates))
+        res = yield from self.candidate(cand, len(self.imp.candidates), deep=True)
         tried.append((cand, res))
         return (cand, "") if res[0] else (None, "the generated invariant is not proved here")
 
@@ -441,15 +494,16 @@ class _Planner:
         return "+".join(sorted(self.backends_used)) or "-"
 
     def _later_candidates(self, first: Candidate, first_res):
-        """Sub-plan: the candidates after the first, in order, until one is proved or
-        UNKNOWN_BUDGET is spent; returns ([(candidate, result)], the proved one or None)."""
+        """Sub-plan: the candidates after the first, in order, at the short limit, until one is
+        proved or ENTRY_BUDGET is spent; returns ([(candidate, result)], the proved one or
+        None)."""
         imp = self.imp
         tried = [(first, first_res)]
         winner = first if first_res[0] else None
         for n, cand in enumerate(imp.candidates[1:], start=2):
             if winner is not None:
                 break
-            if self.unknown_spent >= UNKNOWN_BUDGET * self.timeout:
+            if self.left() <= 0:
                 self.skipped = imp.candidates[n - 1:]
                 break
             res = yield from self.candidate(cand, n)
@@ -457,6 +511,28 @@ class _Planner:
             if res[0]:
                 winner = cand
         return tried, winner
+
+    def _deepened(self, tried: list, given: bool):
+        """Sub-plan (iterative deepening): the candidates of ``tried`` (the given ones, or the
+        guesses) that failed in the first pass by time limits or untried rules alone (no
+        premise failed for sure) again, in order, each obligation with the full --timeout and
+        every rule, while the entry's budget lasts; ``tried`` gets their new results.  Returns
+        the proved one or None."""
+        for i, (cand, (ok, failed, _)) in enumerate(tried):
+            n = self.imp.candidates.index(cand) + 1
+            if cand.given != given or n in self.deep or not failed or \
+                    any(p.definite for p in failed) or not any(p.unknown for p in failed):
+                continue
+            if self.left() <= 0:
+                self.gave_up.append(f"not retried with the full time limit: "
+                                    f"{self.unknown_spent:.0f} s of time limits already spent")
+                return None
+            known = all(p.name.endswith("/step") for p in failed)
+            res = yield from self.candidate(cand, n, deep=True, first_order=not known)
+            tried[i] = (cand, res)
+            if res[0]:
+                return cand
+        return None
 
     def _proved(self, winner: Candidate, tried: list, base: dict) -> Outcome:
         """The outcome of an entry whose candidate ``winner`` is proved."""
@@ -515,7 +591,7 @@ class _Planner:
             detail += f" at {_cex_line(p.cex)}"
         if errors and not given:
             verdict = "error"
-        elif sim is None and (self.skipped or
+        elif sim is None and (self.skipped or self.gave_up or
                               any(q.unknown for _, (_, f, _) in tried for q in f)):
             verdict = "unknown"
         else:
@@ -541,6 +617,8 @@ class _Planner:
             guesses = ", ".join(c.source.replace(" (guess)", "") for c, _ in tried)
             reason = (f"no invariant given; none of the guesses ({guesses}) is shown "
                       f"inductive; {cand.source.replace(' (guess)', '')}: {detail}")
+        for note in self.gave_up:
+            reason += f"; {note}"
         if self.skipped:
             reason += (f"; {len(self.skipped)} more {'candidate' if len(self.skipped) == 1 else 'candidates'} not tried: "
                        f"{self.unknown_spent:.0f} s of time limits already spent")
