@@ -70,14 +70,15 @@ def main(argv=None) -> int:
     from stationkeep_cli.backends import Decider
     from stationkeep_cli.commands.support import load_model
     from stationkeep_cli.prove.plans import drive
-    from stationkeep_cli.prove.spec_claims import _reach, model_plan
+    from stationkeep_cli.prove.reach_build import built_reach
+    from stationkeep_cli.prove.spec_claims import model_plan
     cache = Path(tempfile.mkdtemp(prefix="skverify-bench-"))
     stages = []
     t, c = time.perf_counter(), time.process_time()
     model = load_model(Path(args.spec) if args.spec else None)
     stages.append(("load spec + model", time.perf_counter() - t, time.process_time() - c))
     t, c = time.perf_counter(), time.process_time()
-    _reach(model)
+    built_reach(model)
     stages.append(("reachability obligations", time.perf_counter() - t, time.process_time() - c))
     t, c = time.perf_counter(), time.process_time()
     with Decider(args.backend, timeout_s=args.timeout, cache_dir=cache) as decider:

@@ -1294,6 +1294,12 @@ class Decider:
     def close(self) -> None:
         """Kill every worker (and everything below it); idempotent."""
         _kill_all(self._workers)
+
+    def start(self) -> None:
+        """Fork the workers now (else the first ``decide`` does): before a thread of this
+        process starts, so that no worker is forked while another thread holds a lock."""
+        while len(self._workers) < self.jobs:
+            self._workers.append(_Worker(self._workers))
     # -- deciding --------------------------------------------------------------------------
     def _cfg(self) -> dict:
         return {"choice": self.backend, "names": self.names, "timeout_s": self.timeout_s,

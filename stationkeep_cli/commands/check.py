@@ -117,6 +117,8 @@ def check(spec, as_json, junit, timeout, backend, jobs, no_cache, only, verbose,
             claims = drive(model_plan(model, tuple(only)), recorder)
     except KeyboardInterrupt:
         interrupted = True
+        from ..obligations.reach import stop_searches
+        stop_searches()              # a reachability build in a thread (spec_claims)
         claims = interrupted_claims(model, _listable(model, tuple(only)), recorder.decided)
     stats = dict(getattr(decider, "stats", {}) or {})
     notes = [f"backend {n} is not installed: not used"
@@ -194,6 +196,9 @@ class Recorder:
     def __init__(self, decider):
         self.decider = decider
         self.decided: list = []
+
+    def start(self):
+        self.decider.start()
 
     def decide(self, obligations):
         results = self.decider.decide(obligations)

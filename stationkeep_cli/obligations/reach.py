@@ -62,6 +62,7 @@ One piece (about 1,000 lines): the SP-exit premises, the chain and the special c
 """
 from __future__ import annotations
 
+import threading
 import weakref
 from dataclasses import dataclass, field
 
@@ -78,7 +79,7 @@ from ..obligation import Obligation, Provenance
 from .flows import mode_flow
 
 __all__ = ["RULE", "Lemma", "ChainStep", "Reachability", "parse_reachability",
-           "obligations_built",
+           "obligations_built", "stop_searches",
            "reachability_obligations", "reachability_theorems", "lemma_summaries", "RULE_TEXT"]
 
 RULE = "SP-exit"
@@ -409,6 +410,7 @@ class ReachabilityBuilder:
         self.darboux: dict = {}
         self.children: dict = {}      # mode name -> the child running its Darboux search
         self.pending: list = []       # modes whose Darboux search is still to start
+        self.lock = threading.Lock()   # children and pending (stop_searches: another thread)
         self.summaries: dict = {}
 
     def _all_formulas(self):
@@ -659,8 +661,10 @@ class ReachabilityBuilder:
         args = self._darboux_args(mode)
         out = []
         if args is not None:
-            child = self.children.pop(mode.name, None)
+            child = self.children.get(mode.name)     # kept there: stop_darboux may kill it
             got = await_child(child, DARBOUX_SECONDS + 5.0) if child is not None else None
+            with self.lock:
+                self.children.pop(mode.name, None)
             self._start_next_darboux()
             out = got[1] if got is not None and got[0] == "ok" else _darboux_candidates(*args)
         self.darboux[mode.name] = out
@@ -693,27 +697,28 @@ class ReachabilityBuilder:
         and then starts the next mode's, or kills it (stop_darboux).  One at a time: the
         builder asks for the first mode's answer soon, and two searches would share the one
         core the builder leaves."""
-        self.pending = [lem.mode for lem in self.R.lemmas.values()]
+        modes = {lem.mode.name: lem.mode for lem in self.R.lemmas.values()}   # each once
+        self.pending = list(modes.values())
         self._start_next_darboux()
 
     def _start_next_darboux(self):
         from ..backends.procs import Child
-        if self.children:
-            return
-        while self.pending:
-            mode = self.pending.pop(0)
-            if mode.name in self.children or mode.name in self.darboux:
-                continue
-            args = self._darboux_args(mode)
-            if args is not None:
-                self.children[mode.name] = Child(_darboux_candidates, *args)
-                return
+        with self.lock:                 # stop_darboux may run in another thread (stop_searches)
+            while self.pending and not self.children:
+                mode = self.pending.pop(0)
+                if mode.name in self.darboux:
+                    continue
+                args = self._darboux_args(mode)
+                if args is not None:
+                    self.children[mode.name] = Child(_darboux_candidates, *args)
 
     def stop_darboux(self):
-        self.pending = []
-        for child in self.children.values():
+        with self.lock:
+            self.pending = []
+            children = list(self.children.values())
+            self.children.clear()
+        for child in children:
             child.kill()
-        self.children.clear()
 
     def existence_proof(self, mode: Mode, S):
         from .existence import find_existence_proof
@@ -1011,12 +1016,14 @@ def reachability_obligations(model: HybridModel) -> list[Obligation]:
     if R is None:
         return []
     b = ReachabilityBuilder(model, R)
+    _LIVE.add(b)
     b.start_darboux()
     try:
         for lem in R.lemmas.values():
             b.lemma(lem)
     finally:
         b.stop_darboux()
+        _LIVE.discard(b)
     glue = b.chain()
     b.special()
     b.theorem(glue)
@@ -1026,6 +1033,14 @@ def reachability_obligations(model: HybridModel) -> list[Obligation]:
 
 
 _SUMMARIES: dict = {}     # id(model) -> (weak reference to the model, summaries)
+_LIVE: set = set()        # builders at work (their Darboux children: stop_searches)
+
+
+def stop_searches() -> None:
+    """Kill the Darboux children of every build at work (one in another thread, when the run
+    is interrupted: that thread is left to die with the process, its children are not)."""
+    for b in list(_LIVE):
+        b.stop_darboux()
 _OBLIGATIONS: dict = {}   # id(model) -> (weak reference to the model, obligations)
 
 

@@ -41,7 +41,11 @@ def parallel(plans: Iterable[Generator]) -> Generator:
 
 
 def drive(plan: Generator, decider) -> Any:
-    """Run ``plan`` to its end, deciding each batch with ``decider.decide``."""
+    """Run ``plan`` to its end, deciding each batch with ``decider.decide`` (after
+    ``decider.start()``, when it has one: a plan may start a thread, see spec_claims)."""
+    start = getattr(decider, "start", None)
+    if start is not None:
+        start()
     try:
         batch = next(plan)
         while True:

@@ -23,7 +23,6 @@ from typing import Generator
 import sympy
 
 from ..backends.base import Verdict, format_value
-from ..errors import Unsupported
 from ..spec.model import HybridModel, SafetyProperty
 from ..obligation import Obligation, Provenance, implication
 from ..obligations.coherence import abstraction_obligations
@@ -35,6 +34,7 @@ from .claims import ClaimResult, ClaimVerdict, fixed_attempts
 from .invariance import MAX_DEGREE, ODE, Attempt, degree_bound, invariance_plan
 from .hybrid_runs import jumping_refutation
 from .plans import parallel
+from .reach_build import background_build, built_reach, reach_plan
 from .transfer import coherence_transfer, links_verdict, reach_nonvacuity, transferred_safety
 
 __all__ = ["model_plan", "claim_ids", "select", "interrupted_claims", "REFUTATION_SECONDS"]
@@ -422,26 +422,6 @@ def theorem_claims(model: HybridModel, theorems: list, obligations: list, result
 
 # ------------------------------------------------------------------------------ the model
 
-_REACH: dict = {}      # id(model) -> (weak reference to the model, (obligations, theorems))
-
-
-def _reach(model: HybridModel):
-    """(obligations, theorems, why not) of the model's reachability block, built once per
-    model; ``why not``: None, or the reason it cannot be built here (symbolic constants)."""
-    import weakref
-
-    from ..obligations.reach import reachability_obligations, reachability_theorems
-    hit = _REACH.get(id(model))
-    if hit is not None and hit[0]() is model:
-        return hit[1]
-    try:
-        built = (reachability_obligations(model), reachability_theorems(model), None)
-    except Unsupported as exc:    # the block cannot be built here: one claim, unknown
-        built = ([], [], str(exc))
-    _REACH[id(model)] = (weakref.ref(model), built)
-    return built
-
-
 def claim_ids(model: HybridModel, *, reachability: bool = True) -> list:
     """Every claim id of the model, in report order (the reachability claims only with
     ``reachability``: listing them builds the reachability obligations)."""
@@ -452,7 +432,7 @@ def claim_ids(model: HybridModel, *, reachability: bool = True) -> list:
         ids.append("coherence")
     ids += [f"safety/{p}" for p in model.safety]
     if reachability and "reachability" in (model.spec.data or {}):
-        ids += [t.id for t in _reach(model)[1]] or ["reachability"]
+        ids += [t.id for t in built_reach(model)[1]] or ["reachability"]
     return ids
 
 
@@ -480,13 +460,16 @@ def select(model: HybridModel, only: tuple) -> list:
 def model_plan(model: HybridModel, only: tuple = ()) -> Generator:
     """A plan deciding the model's claims (those selected by ``only`` and what they rest on);
     returns [ClaimResult] in report order."""
-    wanted = set(select(model, only))
-    reach_obs, theorems = _reach(model)[:2] if any(w.startswith("reachability")
-                                                   for w in wanted) else ([], [])
-    theorems = [t for t in theorems if t.id in wanted]
+    build = background_build(model, only)
+    if build is None:
+        wanted = set(select(model, only))
+    else:                     # every claim: the reachability ones too (built in the thread)
+        wanted = set(claim_ids(model, reachability=False)) | {"reachability"}
+    theorems = [t for t in built_reach(model)[1] if t.id in wanted] if build is None and any(
+        w.startswith("reachability") for w in wanted) else []
     deps = {"coherence", "abstraction"}
     need = set(wanted)
-    if any(w.startswith("safety/") for w in wanted) or theorems:
+    if any(w.startswith("safety/") for w in wanted) or theorems or build is not None:
         need |= deps & set(claim_ids(model, reachability=False))
     has_abs = any(v.abstracts is not None for v in model.variables)
     plans, names = [], []
@@ -501,19 +484,17 @@ def model_plan(model: HybridModel, only: tuple = ()) -> Generator:
         if f"safety/{p.name}" in need:
             plans.append(transferred_safety(model, p, safety_plan(model, p, present)))
             names.append(f"safety/{p.name}")
-    covered = [o for o in reach_obs if any(t.covers(o.id) for t in theorems)]
-    if covered:
-        plans.append(_batch(covered))
-        names.append("_reach")
+    plans.append(reach_plan(model, wanted, build))
+    names.append("_reach")
     outcomes = yield from parallel(plans)
     claims = {n: o for n, o in zip(names, outcomes) if n != "_reach"}
-    why_not = _reach(model)[2] if "reachability" in wanted else None
+    theorems, covered, reach_results = outcomes[names.index("_reach")]
+    why_not = built_reach(model)[2] if "reachability" in wanted else None
     if why_not:
         claims["reachability"] = ClaimResult(
             "reachability", "reachability", "the reachability lemmas and their theorem",
             ClaimVerdict.UNKNOWN, "-", reason="unsupported: " + why_not)
     if covered:
-        reach_results = outcomes[names.index("_reach")]
         for c in theorem_claims(model, theorems, covered, reach_results, claims):
             claims[c.id] = c
         yield from reach_nonvacuity(model, claims)

@@ -175,3 +175,36 @@ def test_reachability_over_symbolic_constants_is_one_unknown_claim(run_plan):
     reach = claims["reachability"]
     assert reach.verdict is ClaimVerdict.UNKNOWN
     assert "e1, e2, e3, s are symbolic" in reach.reason
+
+
+def test_the_reachability_build_in_a_thread_gives_the_claims_of_the_build_before(run_plan):
+    """A whole-spec plan builds the reachability obligations in a thread while the other
+    claims are decided: the same claims, verdicts and obligations as when they are built
+    first (``select`` builds them, as ``--only`` does)."""
+    from cases import BLOWUP
+
+    def verdicts(claims):
+        return [(c.id, c.verdict, sorted(a.obligation.id for a in c.attempts)) for c in claims]
+
+    threaded = build_model(load_spec_text(BLOWUP, "blowup.yaml"))
+    first = build_model(load_spec_text(BLOWUP, "blowup.yaml"))
+    select(first, ())
+    assert verdicts(run_plan(model_plan(threaded))) == verdicts(run_plan(model_plan(first)))
+
+
+def test_a_spec_error_found_by_the_build_in_a_thread_is_raised():
+    """A reachability block whose error shows only while it is built (an angle condition that
+    cannot be translated): the thread's SpecError comes out of the plan, as without it."""
+    from stationkeep_cli.backends.base import Result, Verdict
+    from stationkeep_cli.errors import SpecError
+    from stationkeep_cli.prove.plans import drive
+
+    class Unknown:
+        def decide(self, obligations):
+            return [Result(o.id, "none", Verdict.UNKNOWN, None, "not decided") for o in obligations]
+
+    text = mutate(default_text(), "R1: 0 < phi & phi < pi/4", "R1: 0 < phi^2 & phi < pi/4")
+    model = build_model(load_spec_text(text, "m.yaml"))
+    with pytest.raises(SpecError) as err:
+        drive(model_plan(model), Unknown())
+    assert "a*phi + b" in str(err.value)

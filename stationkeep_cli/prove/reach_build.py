@@ -1,0 +1,98 @@
+"""The reachability obligations of a model: built once (``built_reach``), and, when the
+whole spec is checked, in a thread beside the decisions of the other claims (``ReachBuild``,
+``background_build``), then decided (``reach_plan``, a sub-plan of ``spec_claims.model_plan``).
+
+The build (obligations/reach.py: LZZ conditions, existence proofs, the Darboux searches) takes
+about a second in the main process; without the thread the workers wait for it.  With it, the
+abstraction, coherence and safety claims' first batches are decided meanwhile on the other
+core (bench/bench_check.py).  The thread runs the very call the plan would make, so the
+obligations are the same; the decider's workers are forked before it starts
+(``Decider.start``, called by ``plans.drive``), and a Ctrl-C kills its Darboux children
+(``obligations.reach.stop_searches``).
+"""
+from __future__ import annotations
+
+from typing import Generator
+
+from ..errors import Unsupported
+from ..spec.model import HybridModel
+
+__all__ = ["built_reach", "ReachBuild", "background_build", "reach_plan"]
+
+_REACH: dict = {}      # id(model) -> (weak reference to the model, (obligations, theorems))
+
+
+def built_reach(model: HybridModel):
+    """(obligations, theorems, why not) of the model's reachability block, built once per
+    model; ``why not``: None, or the reason it cannot be built here (symbolic constants)."""
+    import weakref
+
+    from ..obligations.reach import reachability_obligations, reachability_theorems
+    hit = _REACH.get(id(model))
+    if hit is not None and hit[0]() is model:
+        return hit[1]
+    try:
+        built = (reachability_obligations(model), reachability_theorems(model), None)
+    except Unsupported as exc:    # the block cannot be built here: one claim, unknown
+        built = ([], [], str(exc))
+    _REACH[id(model)] = (weakref.ref(model), built)
+    return built
+
+
+class ReachBuild:
+    """The model's reachability obligations built in a thread (``built_reach``), while the other
+    claims' first batches are decided: the workers decide them on the other core instead of
+    waiting for the build.  The build is the same call as without the thread (the same
+    obligations); an exception in it (a spec error) is raised again by ``result``."""
+
+    def __init__(self, model: HybridModel):
+        import threading
+        self.model = model
+        self.error: BaseException | None = None
+        self.thread = threading.Thread(target=self._run, name="reachability build", daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        try:
+            built_reach(self.model)
+        except BaseException as exc:  # noqa: BLE001 - raised again in the plan (result)
+            self.error = exc
+
+    def done(self, timeout: float) -> bool:
+        self.thread.join(timeout)
+        return not self.thread.is_alive()
+
+    def result(self):
+        self.thread.join()
+        if self.error is not None:
+            raise self.error
+        return built_reach(self.model)
+
+
+def background_build(model: HybridModel, only: tuple) -> ReachBuild | None:
+    """A thread building the reachability obligations, when the whole spec is checked and they
+    are not built yet (with ``--only`` they are built first, to select the claims)."""
+    hit = _REACH.get(id(model))
+    if only or "reachability" not in (model.spec.data or {}) or (
+            hit is not None and hit[0]() is model):
+        return None
+    return ReachBuild(model)
+
+
+def reach_plan(model: HybridModel, wanted: set, build: ReachBuild | None) -> Generator:
+    """The reachability obligations the wanted theorems rest on, decided; returns (theorems,
+    obligations, results).  With a ``build`` in a thread: empty batches until it is done (the
+    other plans' batches are decided meanwhile; a wait of at most 10 ms each, no spinning)."""
+    if build is not None:
+        wait = 0.0
+        while not build.done(wait):
+            yield []
+            wait = 0.01
+        build.result()
+    if not any(w.startswith("reachability") for w in wanted):
+        return [], [], []
+    reach_obs, theorems = built_reach(model)[:2]
+    theorems = [t for t in theorems if t.id in wanted or build is not None]
+    covered = [o for o in reach_obs if any(t.covers(o.id) for t in theorems)]
+    results = (yield covered) if covered else []
+    return theorems, covered, results
