@@ -132,13 +132,26 @@ def _answer(q, v):
     return Result(q.id, "-", Verdict.ERROR, None, f"unexpected task value {v!r}")
 
 
+def _printer(names: dict):
+    """``to_infix`` with the archive's names, each formula printed once (a plan describes the
+    same invariants and goals in many premises)."""
+    printed: dict = {}
+
+    def text(f) -> str:
+        out = printed.get(f)
+        if out is None:
+            out = printed[f] = to_infix(f, names)
+        return out
+    return text
+
+
 def plan_box_entry(problem: BoxProblem, *, backend: str = "z3", timeout: float = 10.0,
                    hints: bool = True):
     """The plan (see runner.py) that decides one box-fragment entry; returns the fields of its
     check.Outcome (verdict, reason, ...)."""
     Outcome = dict      # noqa: N806 - the fields, made an Outcome by check.py
     names = {s: n for s, n in problem.dl_names.items()}
-    text = lambda f: to_infix(f, names)   # noqa: E731
+    text = _printer(names)
     prov = Provenance("kyx", lemma=problem.spec_name)
     base = dict(entry=problem.entry, index=problem.index, spec_name=problem.spec_name,
                 kind=problem.kind)

@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Iterable
 
 import sympy
@@ -88,7 +89,7 @@ class Candidate:
     parts: tuple
     given: bool = True
 
-    @property
+    @cached_property
     def invariant(self) -> Boolean:
         return sympy.And(*self.parts)
 

@@ -208,7 +208,8 @@ class _Search:
         self.prefix = prefix
         self.provenance = provenance
         self.method = method
-        self.text = text
+        self.printer = text
+        self.printed: dict = {}
         self.gens = tuple(ode.gens) or tuple(sorted(
             sympy.And(inv, ode.domain, ode.context).free_symbols
             | set(ode.field) | set().union(*[sympy.sympify(v, strict=True).free_symbols
@@ -222,6 +223,14 @@ class _Search:
         self.failures: list = []
 
     # -- obligations ---------------------------------------------------------------------
+    def text(self, f) -> str:
+        """``f`` printed for a description, once per formula (a conjunct is described by
+        every rule and in every pass)."""
+        out = self.printed.get(f)
+        if out is None:
+            out = self.printed[f] = self.printer(f)
+        return out
+
     def ob(self, rule: str, premise: str, where: str | None, formula,
            description: str) -> Obligation:
         where = f"{where}/" if where else ""

@@ -462,7 +462,12 @@ def test_backends_that_fork_their_own_child_work_in_the_workers(tmp_path):
     from stationkeep_cli.backends import available_backends
     if "cvc5" not in available_backends():
         pytest.skip("cvc5 is not installed")
-    one = "ArchiveEntry" + ARCHIVE.split("ArchiveEntry")[1]
+    # an entry whose invariance needs a solver: dI's step -2x^2 - 2y^2 <= 0 (the rotation's
+    # step is 0 = 0, true by its form, and its dW premise fails at a seed state)
+    one = ('ArchiveEntry "Proved: decay stays in the disc"\n'
+           "ProgramVariables Real x, y; End.\n"
+           "Problem x^2 + y^2 <= 1 -> [{x' = -x, y' = -y}@invariant(x^2 + y^2 <= 1)] "
+           "x^2 + y^2 <= 1 End.\nEnd.\n")
     r = run("check-kyx", str(write(tmp_path, one)), "--backend", "cvc5", "-j", "1")
     assert r.exit_code == 0 and "1 proved" in r.output and "cvc5" in r.output, r.output
 
