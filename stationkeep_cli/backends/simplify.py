@@ -65,6 +65,21 @@ def split(f) -> list:
     return [sympy.Implies(sympy.And(*h), c) if h else c for h, c in split_pairs(f)]
 
 
+def _expanded(p):
+    """``sympy.expand(p)``, without the call when ``p`` is a sum of terms that are rationals
+    times powers of symbols with positive integer exponents: such a sum is expanded already
+    (expand would return it unchanged)."""
+    for term in sympy.Add.make_args(p):
+        for factor in sympy.Mul.make_args(term):
+            if factor.is_Rational or factor.is_Symbol:
+                continue
+            if factor.is_Pow and factor.base.is_Symbol and factor.exp.is_Integer and \
+                    factor.exp > 0:
+                continue
+            return sympy.expand(p)
+    return p
+
+
 def _leading_sign(p) -> int:
     """The sign of the rational coefficient of p's term whose monomial comes first
     (``_monomial_key``): the same term in ``p`` and ``-p`` (so ``p ~ 0`` and ``-p ~' 0`` get
@@ -114,7 +129,7 @@ class Simplifier:
         out = self.memo.get(key)
         if out is None:
             op = rel.rel_op if positive else _NEGATED[rel.rel_op]
-            p = sympy.expand(rel.lhs - rel.rhs)
+            p = _expanded(rel.lhs if rel.rhs is sympy.S.Zero else rel.lhs - rel.rhs)
             out = None
             if not p.free_symbols:
                 try:
@@ -123,7 +138,7 @@ class Simplifier:
                     out = None
             if out is None:
                 if _leading_sign(p) < 0:
-                    p, op = sympy.expand(-p), REVERSED[op]
+                    p, op = _expanded(-p), REVERSED[op]
                 out = _MAKE[op](p, 0, evaluate=False)
             self.memo[key] = out
         return out

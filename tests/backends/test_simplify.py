@@ -92,3 +92,15 @@ def test_complementary_atoms_fold_only_on_the_same_right_hand_side():
     lt0, ge0 = sympy.Lt(x, 0, evaluate=False), sympy.Ge(x, 0, evaluate=False)
     assert Simplifier.join(False, [lt0, ge0]) is sympy.true
     assert Simplifier.join(True, [lt0, ge0]) is sympy.false
+
+
+def test_an_expanded_polynomial_is_not_expanded_again():
+    """simplify._expanded is sympy.expand: the same expression (the call skipped when every
+    term is a rational times powers of symbols)."""
+    from stationkeep_cli.backends import simplify as S
+    x, y = sympy.symbols("x y")
+    for p in (x**2 - 2*x*y + sympy.Rational(1, 3), -x, sympy.Integer(5), x*(y + 1),
+              (x - y)**2, sympy.sqrt(2)*x + 1, x**sympy.Rational(1, 2), 2*(x + y)):
+        assert sympy.srepr(S._expanded(p)) == sympy.srepr(sympy.expand(p))
+    p = x**2 - 2*x*y
+    assert S._expanded(p) is p
