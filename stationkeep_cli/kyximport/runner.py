@@ -42,6 +42,7 @@ class Task:
     on_timeout: Callable[[float], Any] = field(default=lambda limit: TaskFailed("timeout", limit))
     label: str = ""
     memo_key: Any = field(default=None, compare=False, repr=False)   # see _known_key
+    by_form: Any = field(default=False, compare=False, repr=False)   # see _answer_known
 
 
 @dataclass
@@ -346,17 +347,30 @@ def _known_key(t: Task):
 
 def _answer_known(plans: _Plans, known: dict) -> None:
     """Queued obligations whose formula a worker already proved or refuted (for another
-    entry, or another candidate) get that answer at once, without a worker."""
+    entry, or another candidate) get that answer at once, without a worker; so do those true
+    by their form alone (``tasks.exactly_true``: most of a box-fragment plan's premises, which
+    cost a round trip to a worker each)."""
+    from .tasks import exactly_true
     while True:
-        hits = [q for q in plans.queue if q[2].fn == DECIDE_FN and _known_key(q[2]) in known]
+        hits = []
+        for q in plans.queue:
+            t = q[2]
+            if t.fn != DECIDE_FN:
+                continue
+            r = known.get(_known_key(t))
+            if r is not None:
+                hits.append((q, replace(r, obligation_id=t.args[0].id, seconds=0.0,
+                                        cached=True)))
+            elif t.by_form is False:             # not looked at yet: once per task
+                t.by_form = exactly_true(t.args[0]) if t.args[1] != "auto" else None
+                if t.by_form is not None:
+                    hits.append((q, t.by_form))
         if not hits:
             return
-        for q in hits:
+        for q, _ in hits:
             plans.queue.remove(q)
-        for key, i, t in hits:
-            r = known[_known_key(t)]
-            plans.deliver(key, i, replace(r, obligation_id=t.args[0].id, seconds=0.0,
-                                          cached=True), 0.0, 0.0, t)
+        for (key, i, t), r in hits:
+            plans.deliver(key, i, r, 0.0, 0.0, t)
 
 
 def _remember(known: dict, t: Task, value) -> None:

@@ -17,7 +17,7 @@ from ..backends.base import Result, Verdict
 from ..obligation import Obligation, Provenance
 
 __all__ = ["check", "refute_run", "lzz_available", "violating_run", "invariance", "refuted_by",
-           "close_deciders"]
+           "exactly_true", "close_deciders"]
 
 _BACKENDS: dict = {}
 _DECIDERS: dict = {}
@@ -75,7 +75,7 @@ def _discharge(ob: Obligation, backend: str, timeout: float) -> Result:
     known = _DECIDED.get(key)
     if known is not None:
         return replace(known, obligation_id=ob.id, seconds=0.0, cached=True)
-    r = _exactly_true(ob)
+    r = exactly_true(ob)
     if r is None:
         r = combine(ob, [b.check(ob, timeout) for b in _backends(backend)])
     if r.verdict in (Verdict.PROVED, Verdict.REFUTED):
@@ -85,7 +85,7 @@ def _discharge(ob: Obligation, backend: str, timeout: float) -> Result:
     return r
 
 
-def _exactly_true(ob: Obligation) -> Result | None:
+def exactly_true(ob: Obligation) -> Result | None:
     """PROVED when the closed formula is true by its form alone (``trivially_true``)."""
     if trivially_true(ob.closed_formula):
         return Result(ob.id, "exact", Verdict.PROVED, None, "true by its form (exactly)")

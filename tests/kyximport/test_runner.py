@@ -23,7 +23,8 @@ def _plan(oid: str, formula):
 
 
 def test_a_formula_decided_before_is_answered_from_memory():
-    true_f, false_f = sympy.Ge(x ** 2, 0), sympy.Gt(x, 0)
+    # (x^2 >= 0 would be built as True: a formula true by its form, answered in the parent)
+    true_f, false_f = sympy.Ge(x ** 2 + 1, 2 * x, evaluate=False), sympy.Gt(x, 0)
     plans = {"a": _plan("a", true_f), "b": _plan("b", true_f),
              "c": _plan("c", false_f), "d": _plan("d", false_f)}
     out = {k: v[0] for k, v in run_plans(plans, jobs=1).items()}
@@ -33,3 +34,13 @@ def test_a_formula_decided_before_is_answered_from_memory():
     assert not out["a"].cached and out["b"].cached and out["d"].cached
     assert out["d"].counterexample == out["c"].counterexample
     assert sympy.Gt(x, 0).subs(x, out["d"].counterexample["x"]) is sympy.false
+
+
+def test_a_formula_true_by_its_form_is_answered_without_a_worker():
+    seen = []
+    plans = {"a": _plan("a", sympy.Implies(x > 0, x > 0)), "b": _plan("b", sympy.Gt(x, 0))}
+    out = run_plans(plans, jobs=1, on_task=lambda key, task, value, s, cpu: seen.append(
+        (key, s)))
+    assert out["a"][0].verdict is Verdict.PROVED and out["a"][0].backend == "exact"
+    assert out["b"][0].verdict is Verdict.REFUTED                 # false: decided by z3
+    assert dict(seen)["a"] == 0.0
