@@ -90,6 +90,18 @@ def _print_first_and_false(rows: list) -> None:
                       f"{'' if o['time'] in (None, '0') else ', t = ' + o['time']}")
 
 
+def _print_unknown_cpu(rows: list, top: int = 5) -> None:
+    """The entries that spent the most CPU in tasks that ended unknown (time limits), with
+    their verdict and CPU: where the time-outs are (issue 10, section 5)."""
+    worst = sorted(((o["unknown_cpu_seconds"], o["cpu_seconds"], r["archive"], o)
+                    for r in rows for o in r["outcomes"] if o.get("unknown_cpu_seconds")),
+                   key=lambda t: -t[0])[:top]
+    if worst:
+        print("most CPU in time-outs (unknown s / cpu s, verdict, entry):")
+    for unk, cpu, archive, o in worst:
+        print(f"    {unk:7.1f} / {cpu:7.1f}  {o['verdict']:<10} {archive} {o['entry']}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("paths", nargs="*")
@@ -161,6 +173,7 @@ def main(argv=None) -> int:
     total["unk cpu %"] = round(100 * unknown_cpu / total["cpu s"], 1) if total["cpu s"] else 0.0
     print(f"{'TOTAL':<40}" + "".join(f"{_fmt(total[k]):>8}" for k in COLS))
     _print_first_and_false(rows)
+    _print_unknown_cpu(rows)
     try:
         load = " load average %.1f %.1f %.1f;" % os.getloadavg()
     except OSError:
