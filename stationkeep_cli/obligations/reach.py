@@ -79,7 +79,7 @@ from ..obligation import Obligation, Provenance
 from .flows import mode_flow
 
 __all__ = ["RULE", "Lemma", "ChainStep", "Reachability", "parse_reachability",
-           "obligations_built", "stop_searches",
+           "obligations_built", "obligations_so_far", "stop_searches",
            "reachability_obligations", "reachability_theorems", "lemma_summaries", "RULE_TEXT"]
 
 RULE = "SP-exit"
@@ -1017,16 +1017,18 @@ def reachability_obligations(model: HybridModel) -> list[Obligation]:
         return []
     b = ReachabilityBuilder(model, R)
     _LIVE.add(b)
-    b.start_darboux()
     try:
-        for lem in R.lemmas.values():
-            b.lemma(lem)
+        b.start_darboux()
+        try:
+            for lem in R.lemmas.values():
+                b.lemma(lem)
+        finally:
+            b.stop_darboux()
+        glue = b.chain()
+        b.special()
+        b.theorem(glue)
     finally:
-        b.stop_darboux()
         _LIVE.discard(b)
-    glue = b.chain()
-    b.special()
-    b.theorem(glue)
     _SUMMARIES[id(model)] = (weakref.ref(model), b.summaries)
     _OBLIGATIONS[id(model)] = (weakref.ref(model), tuple(b.out))
     return b.out
@@ -1034,6 +1036,15 @@ def reachability_obligations(model: HybridModel) -> list[Obligation]:
 
 _SUMMARIES: dict = {}     # id(model) -> (weak reference to the model, summaries)
 _LIVE: set = set()        # builders at work (their Darboux children: stop_searches)
+
+
+def obligations_so_far(model: HybridModel) -> list:
+    """The obligations a build of the model's reachability block at work (in another thread)
+    has made so far, in order ([] when none is at work): they are final as made."""
+    for b in list(_LIVE):
+        if b.model is model:
+            return list(b.out)
+    return []
 
 
 def stop_searches() -> None:

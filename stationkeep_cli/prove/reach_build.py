@@ -81,18 +81,38 @@ def background_build(model: HybridModel, only: tuple) -> ReachBuild | None:
 
 def reach_plan(model: HybridModel, wanted: set, build: ReachBuild | None) -> Generator:
     """The reachability obligations the wanted theorems rest on, decided; returns (theorems,
-    obligations, results).  With a ``build`` in a thread: empty batches until it is done (the
-    other plans' batches are decided meanwhile; a wait of at most 10 ms each, no spinning)."""
+    obligations, results).  With a ``build`` in a thread: while it works, each batch is the
+    obligations it has made since the last one (``obligations_so_far``: decided as they come,
+    beside the other plans' batches; an empty batch waits at most 10 ms, no spinning); then
+    the rest.  An obligation's result is used only if the finished build has that very
+    obligation and a theorem rests on it (the others were decided for nothing)."""
+    early: dict = {}                     # id(obligation) -> (obligation, result)
     if build is not None:
-        wait = 0.0
-        while not build.done(wait):
-            yield []
-            wait = 0.01
-        build.result()
+        yield from _while_built(model, build, early)
     if not any(w.startswith("reachability") for w in wanted):
         return [], [], []
     reach_obs, theorems = built_reach(model)[:2]
     theorems = [t for t in theorems if t.id in wanted or build is not None]
     covered = [o for o in reach_obs if any(t.covers(o.id) for t in theorems)]
-    results = (yield covered) if covered else []
+    todo = [o for o in covered if early.get(id(o), (None,))[0] is not o]
+    late = dict(zip(map(id, todo), (yield todo))) if todo else {}
+    results = [late[id(o)] if id(o) in late else early[id(o)][1] for o in covered]
     return theorems, covered, results
+
+
+def _while_built(model: HybridModel, build: ReachBuild, early: dict) -> Generator:
+    """The obligations of a build at work, in batches as they are made, until it is done;
+    their results go to ``early``."""
+    from ..obligations.reach import obligations_so_far
+    wait, seen = 0.0, 0
+    while not build.done(wait):
+        new = obligations_so_far(model)[seen:]
+        if new:
+            seen += len(new)
+            for o, r in zip(new, (yield new)):
+                early[id(o)] = (o, r)
+            wait = 0.0
+        else:
+            yield []
+            wait = 0.01
+    build.result()
