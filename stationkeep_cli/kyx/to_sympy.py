@@ -286,5 +286,8 @@ def clear_denominators(f, signs: Mapping):
             raise Unsupported(f"division by {den}, whose sign the precondition does not fix")
         return f.func(sympy.expand(num * sign), 0, evaluate=False)
     if isinstance(f, Boolean) and f.args:
-        return f.func(*[clear_denominators(a, signs) for a in f.args])
+        args = [clear_denominators(a, signs) for a in f.args]
+        if all(a is b for a, b in zip(args, f.args)):
+            return f              # nothing cleared: not rebuilt (And sorts its arguments)
+        return f.func(*args)
     return f
