@@ -63,10 +63,24 @@ def _checked_equation(lhs: sympy.Expr, abst: dict) -> bool:
     return sympy.simplify(sympy.trigsimp(back)) == 0
 
 
+_DERIVED: dict = {}   # id(model) -> (weak reference to the model, its relations)
+
+
 def derived_relations(model: HybridModel) -> list[Relation]:
     """The polynomial relations every image of an original state satisfies (see the module
     docstring); each equation is checked by exact substitution (ValueError when one fails: a
-    bug in the rule)."""
+    bug in the rule).  Found once per model (immutable; the check of each equation simplifies
+    trigonometric terms, and a check asks for them three times)."""
+    import weakref
+    hit = _DERIVED.get(id(model))
+    if hit is not None and hit[0]() is model:
+        return list(hit[1])
+    out = _derive_relations(model)
+    _DERIVED[id(model)] = (weakref.ref(model), tuple(out))
+    return out
+
+
+def _derive_relations(model: HybridModel) -> list[Relation]:
     abst = model.abstractions()
     back_to_vars = {term: v for v, term in abst.items()}
     out: list[Relation] = []
