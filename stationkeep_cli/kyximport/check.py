@@ -187,7 +187,11 @@ class _Planner:
         return ENTRY_BUDGET * self.timeout - self.unknown_spent
 
     def check_task(self, ob: Obligation, limit: float | None = None) -> Task:
+        """The task that decides ``ob`` within ``limit`` (default --timeout; a shorter one is
+        also the obligation's own ``time_limit``, which a ``--decider`` honours)."""
         limit = self.timeout if limit is None else limit
+        if limit < self.timeout:
+            ob = dataclasses.replace(ob, time_limit=limit)
         return Task("stationkeep_cli.kyximport.tasks:check", (ob, self.backend, limit),
                     limit, label=ob.id)
 

@@ -54,3 +54,58 @@ def test_pendulum_cuts_are_proved_once_init_is_split():
     (o,) = outcomes(path.read_text(encoding="utf-8"), timeout=10.0)
     assert o.verdict == "proved", o.reason
     assert o.invariant_source.startswith("dC")
+
+
+BUDGET = r"""
+ArchiveEntry "every first-order premise is stuck"
+ProgramVariables Real x, y; End.
+Problem x >= 2 & y >= 0 -> [{x' = y, y' = 0}@invariant(y >= 0, x >= 1)] x >= 0 End.
+End.
+"""
+
+
+def _stuck_first_order(monkeypatch, log, when):
+    """tasks.check sleeps (the runner kills it at its limit) when ``when(ob, timeout)``; each
+    call is logged as one line of ``log`` (the workers are forked: a file counts them)."""
+    from stationkeep_cli.kyximport import runner, tasks
+    real = tasks.check
+
+    def check(ob, backend, timeout):
+        with open(log, "a") as f:
+            f.write(f"{ob.id} {timeout}\n")
+        if when(ob, timeout):
+            import time
+            time.sleep(60)
+        return real(ob, backend, timeout)
+
+    monkeypatch.setattr(tasks, "check", check)
+    monkeypatch.setattr(runner, "GRACE_S", 0.1)
+
+
+@pytest.mark.slow
+def test_the_entry_budget_stops_an_entry_whose_premises_time_out(monkeypatch, tmp_path):
+    from stationkeep_cli.kyximport.check import ENTRY_BUDGET
+    log = tmp_path / "calls"
+    _stuck_first_order(monkeypatch, log, lambda ob, t: "/refute/" not in ob.id)
+    (o,) = outcomes(BUDGET, timeout=1.0, generate=False)
+    # a time limit is never a refutation, and not every method was tried: unknown
+    assert o.verdict == "unknown", o.reason
+    assert "time limit" in o.reason
+    calls = [ln for ln in log.read_text().splitlines() if "/refute/" not in ln]
+    # the short limit first (0.5 s of 1 s), and no more obligations than the budget allows:
+    # each killed one costs its limit, the budget is ENTRY_BUDGET x timeout
+    assert calls and all(float(ln.split()[1]) == 0.5 for ln in calls[:2])
+    assert len(calls) <= ENTRY_BUDGET * 1.0 / 0.5 + 2, calls
+
+
+@pytest.mark.slow
+def test_a_premise_that_needs_the_full_limit_is_proved_in_the_second_pass(monkeypatch, tmp_path):
+    log = tmp_path / "calls"
+    # at the short limit (0.5 s of 2 s) every first-order premise times out; with the full
+    # limit it is decided
+    _stuck_first_order(monkeypatch, log, lambda ob, t: t < 2.0)
+    (o,) = outcomes(BUDGET, timeout=2.0, generate=False)
+    assert o.verdict == "proved", o.reason
+    assert o.invariant_source.startswith("@invariant")
+    limits = {float(ln.split()[1]) for ln in log.read_text().splitlines()}
+    assert limits == {0.5, 2.0}
