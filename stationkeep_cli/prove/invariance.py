@@ -210,6 +210,8 @@ class _Search:
         self.method = method
         self.printer = text
         self.printed: dict = {}
+        self.domains: dict = {}            # the cuts proved (in order) -> domain_before
+        self.memo: dict = {}               # (rule, conjunct) -> what it derives (derived)
         self.gens = tuple(ode.gens) or tuple(sorted(
             sympy.And(inv, ode.domain, ode.context).free_symbols
             | set(ode.field) | set().union(*[sympy.sympify(v, strict=True).free_symbols
@@ -231,6 +233,13 @@ class _Search:
             out = self.printed[f] = self.printer(f)
         return out
 
+    def derived(self, key, build):
+        """What a rule derives from conjunct k alone (its Lie derivative, cofactor, ...): built
+        once, although the rule is tried again in each pass that adds cuts."""
+        if key not in self.memo:
+            self.memo[key] = build()
+        return self.memo[key]
+
     def ob(self, rule: str, premise: str, where: str | None, formula,
            description: str) -> Obligation:
         where = f"{where}/" if where else ""
@@ -243,8 +252,14 @@ class _Search:
             kind=RULE_KINDS[rule], context=self.ode.context)
 
     def domain_before(self, proved: dict):
-        """The domain with the conjuncts proved so far cut in (in proof order)."""
-        return sympy.And(self.ode.domain, *[step.formula for step, _ in proved.values()])
+        """The domain with the conjuncts proved so far cut in (in proof order); built once
+        per set of cuts (every rule of a pass asks for it)."""
+        cuts = tuple(proved)
+        out = self.domains.get(cuts)
+        if out is None:
+            out = self.domains[cuts] = sympy.And(self.ode.domain,
+                                                 *[step.formula for step, _ in proved.values()])
+        return out
 
     def cheap(self, rule: str, k: int, proved: dict, passes: int) -> tuple[Obligation, Step] | None:
         """The premise of a cheap rule for conjunct k, with the conjuncts proved so far in the
@@ -262,23 +277,23 @@ class _Search:
         if self.too_big:
             return None
         if rule == "dI":
-            step = differential_formula(J, self.ode.field)
+            step = self.derived(("dI", k), lambda: differential_formula(J, self.ode.field))
             return (self.ob("dI", "step", idx, implication(D, step),
                             f"{Jt} is a differential invariant of {mode}{after}: "
                             f"{self.text(step)} in the domain (dI)"), Step(J, "dI"))
         if not _is_atom(J):
             return None
         if rule == "dbx":
-            q = _cofactor(J.lhs, self.ode, self.gens)
+            q = self.derived(("q", k), lambda: _cofactor(J.lhs, self.ode, self.gens))
             if q is None:
                 return None
-            goal, extra = _dbx_formula(J, q, self.ode.field)
+            goal, extra = self.derived(("dbx", k), lambda: _dbx_formula(J, q, self.ode.field))
             return (self.ob("dbx", "cofactor", idx, implication(sympy.And(D, extra), goal),
                             f"{Jt} is invariant in {mode} by Darboux{after}: "
                             f"{self.text(goal)} with cofactor {self.text(q)} (dbx)"),
                     Step(J, "dbx", q))
         if rule == "barrier":
-            parts = _barrier_formula(J, self.ode.field)
+            parts = self.derived(("barrier", k), lambda: _barrier_formula(J, self.ode.field))
             if parts is None:
                 return None
             on, goal = parts
