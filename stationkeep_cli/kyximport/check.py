@@ -392,10 +392,13 @@ class _Planner:
     def runs(self):
         """Sub-plan: a run found by prove/runs.py in some mode (one iteration of a loop, from
         the precondition and the mode's guards, ending where its tests hold).  Returns
-        (mode, RunCounterexample) -- a certified one first -- or (None, None)."""
+        (mode, RunCounterexample) -- a certified one first -- or (None, None).  The search has
+        --timeout while the entry's budget lasts, then what is left of it (at least twice the
+        short limit)."""
         imp = self.imp
         tasks = []
         names = dict(self.names)
+        limit = min(self.timeout, max(2 * self.quick, self.left()))
         for m in imp.modes:
             if imp.loop:
                 start = sympy.And(self.C, imp.pre, *m.guards)
@@ -406,7 +409,7 @@ class _Planner:
             tasks.append(Task("stationkeep_cli.kyximport.tasks:violating_run",
                               (f"{imp.spec_name}/run/{m.name}", prov, dict(m.field),
                                tuple(self.gens), start, m.domain, post, names, self.backend,
-                               self.timeout), 1.5 * self.timeout, label=f"run/{m.name}",
+                               limit), 1.5 * limit, label=f"run/{m.name}",
                               on_timeout=lambda limit: None))
         values = yield tasks
         found = [(m, v) for m, v in zip(imp.modes, values)
