@@ -75,7 +75,7 @@ def _discharge(ob: Obligation, backend: str, timeout: float) -> Result:
     known = _DECIDED.get(key)
     if known is not None:
         return replace(known, obligation_id=ob.id, seconds=0.0, cached=True)
-    r = exactly_true(ob)
+    r = exactly_true(ob, expand=True)
     if r is None:
         r = combine(ob, [b.check(ob, timeout) for b in _backends(backend)])
     if r.verdict in (Verdict.PROVED, Verdict.REFUTED):
@@ -85,9 +85,10 @@ def _discharge(ob: Obligation, backend: str, timeout: float) -> Result:
     return r
 
 
-def exactly_true(ob: Obligation) -> Result | None:
-    """PROVED when the closed formula is true by its form alone (``trivially_true``)."""
-    if trivially_true(ob.closed_formula):
+def exactly_true(ob: Obligation, expand: bool = False) -> Result | None:
+    """PROVED when the closed formula is true by its form alone (``trivially_true``; with
+    ``expand``, also comparisons whose sides expand to the same polynomial)."""
+    if trivially_true(ob.closed_formula, expand=expand):
         return Result(ob.id, "exact", Verdict.PROVED, None, "true by its form (exactly)")
     return None
 
@@ -96,19 +97,34 @@ def _conjuncts(f) -> tuple:
     return f.args if isinstance(f, sympy.And) else (f,)
 
 
-def trivially_true(f, hyps: frozenset = frozenset()) -> bool:
+EXPANDED_DEGREE = 12      # trivially_true expands differences of at most this degree
+
+
+def _small(d) -> bool:
+    """Cheap to expand: a low degree bound, read off the tree (a huge power is not expanded
+    here, outside any time limit of the solvers)."""
+    from ..prove.invariance import degree_bound
+    return degree_bound(d) <= EXPANDED_DEGREE
+
+
+def trivially_true(f, hyps: frozenset = frozenset(), expand: bool = False) -> bool:
     """Is ``f`` true by its form alone: ``true``, a comparison of rational numbers that holds,
     a conclusion among its hypotheses (``x > 0 & y > 0 -> x > 0``), or a conjunction or
-    implication of such?  Never guesses: False means only "not seen at once"."""
+    implication of such?  With ``expand``, a comparison whose difference of sides expands to a
+    rational number is decided by it too (dbx's ``p' = q*p`` when the remainder is 0: about a
+    tenth of the premises a search asked z3 about).  Never guesses: False means only "not seen
+    at once"."""
     if f is sympy.true or f in hyps:
         return True
     if isinstance(f, sympy.And):
-        return all(trivially_true(a, hyps) for a in f.args)
+        return all(trivially_true(a, hyps, expand) for a in f.args)
     if isinstance(f, sympy.Implies):
         h, c = f.args
-        return trivially_true(c, hyps | frozenset(_conjuncts(h)))
-    if isinstance(f, sympy.core.relational.Relational) and not f.free_symbols:
+        return trivially_true(c, hyps | frozenset(_conjuncts(h)), expand)
+    if isinstance(f, sympy.core.relational.Relational) and (expand or not f.free_symbols):
         d = f.lhs - f.rhs
+        if expand and not d.is_Rational and _small(d):
+            d = sympy.expand(d)
         if not d.is_Rational:
             return False
         return {"==": d == 0, "!=": d != 0, "<": d < 0, "<=": d <= 0, ">": d > 0,

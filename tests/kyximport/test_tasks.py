@@ -47,3 +47,17 @@ def test_the_search_in_a_worker_proves_true_and_not_false_invariants():
     out = invariance(false_ode, sympy.And(x ** 2 + y ** 2 <= 1, x >= 0), "t/b", prov, "z3",
                      5.0, 20.0)
     assert not out["proved"] and out["left_at"] is not None
+
+
+def test_true_by_form_after_expansion_only_where_asked_and_small():
+    from stationkeep_cli.kyximport.tasks import exactly_true, trivially_true
+    p = (x + y) ** 2
+    same = sympy.Eq(sympy.expand(2 * x * p), 2 * x * p, evaluate=False)   # dbx: remainder 0
+    assert not trivially_true(same) and trivially_true(same, expand=True)
+    assert exactly_true(_ob(sympy.Implies(x > 0, same)), expand=True) is not None
+    assert not trivially_true(sympy.Le(x ** 2, 2 * x, evaluate=False), expand=True)  # false
+    assert trivially_true(sympy.Le(x ** 2 - 1, x ** 2, evaluate=False), expand=True)
+    assert trivially_true(sympy.Eq(x * (x + 1), x ** 2 + x, evaluate=False), expand=True)
+    # a high degree is not expanded here (left to the solver, under its time limit)
+    big = sympy.Eq((x + y) ** 40, sympy.expand((x + y) ** 40), evaluate=False)
+    assert not trivially_true(big, expand=True)
