@@ -75,7 +75,7 @@ def _discharge(ob: Obligation, backend: str, timeout: float) -> Result:
     known = _DECIDED.get(key)
     if known is not None:
         return replace(known, obligation_id=ob.id, seconds=0.0, cached=True)
-    r = exactly_true(ob, expand=True)
+    r = exactly_true(ob, expand=True) or _simplified_true(ob)
     if r is None:
         r = combine(ob, [b.check(ob, timeout) for b in _backends(backend)])
     if r.verdict in (Verdict.PROVED, Verdict.REFUTED):
@@ -83,6 +83,25 @@ def _discharge(ob: Obligation, backend: str, timeout: float) -> Result:
             _DECIDED.clear()
         _DECIDED[key] = r
     return r
+
+
+_SIMPLIFIER: list = []     # this worker's backends.simplify.Simplifier (its memo of atoms)
+
+
+def _simplified_true(ob: Obligation) -> Result | None:
+    """PROVED when exact simplification (``backends.simplify``, the decider's first stage:
+    equivalences only) leaves nothing to decide -- about a seventh of what the searches of
+    basic+essential still asked z3 after ``exactly_true``."""
+    from ..backends.simplify import Simplifier, simplified_parts
+    if not _SIMPLIFIER or len(_SIMPLIFIER[0].memo) > MEMO_MAX:
+        _SIMPLIFIER[:] = [Simplifier()]
+    try:
+        parts = simplified_parts(ob.closed_formula, _SIMPLIFIER[0])
+    except Exception:  # noqa: BLE001 - a formula it cannot normalise goes to the backends
+        return None
+    if all(p is sympy.true for p in parts):
+        return Result(ob.id, "exact", Verdict.PROVED, None, "valid by exact simplification")
+    return None
 
 
 def exactly_true(ob: Obligation, expand: bool = False) -> Result | None:

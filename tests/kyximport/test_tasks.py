@@ -61,3 +61,15 @@ def test_true_by_form_after_expansion_only_where_asked_and_small():
     # a high degree is not expanded here (left to the solver, under its time limit)
     big = sympy.Eq((x + y) ** 40, sympy.expand((x + y) ** 40), evaluate=False)
     assert not trivially_true(big, expand=True)
+
+
+def test_a_premise_valid_by_exact_simplification_needs_no_solver():
+    from stationkeep_cli.kyximport.tasks import check
+    same = _ob(sympy.Implies(sympy.Gt(x - 1, 0, evaluate=False),
+                             sympy.Lt(1 - x, 0, evaluate=False)))
+    r = check(same, "z3", 5.0)
+    assert r.verdict is Verdict.PROVED and r.backend == "exact"
+    other = _ob(sympy.Implies(sympy.Gt(x - 1, 0, evaluate=False),
+                              sympy.Lt(2 - x, 0, evaluate=False)))      # false at x = 3/2
+    r = check(other, "z3", 5.0)
+    assert r.verdict is Verdict.REFUTED and r.backend == "z3"
