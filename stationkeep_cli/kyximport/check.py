@@ -248,8 +248,9 @@ class _Planner:
         building its obligations can take long, and must not hold up the parent), each
         obligation with ``limit``, the search with INVARIANCE_BUDGET x limit (at most what is
         left of the entry's budget, at least one limit; its worker is killed then: every
-        obligation it decides ends by then, only building them may go on); not ``deep``: the cheap rules only (a
-        failure is then unknown: LZZ is left for the second pass).  Returns a _Premise."""
+        obligation it decides ends by then, only building them may go on); not ``deep``: the
+        cheap rules only (a failure is then unknown: LZZ is left for the second pass).
+        Returns a _Premise."""
         from ..prove.invariance import ODE
         imp = self.imp
         chain = tuple(mode.cuts) + tuple(cand.parts) if imp.loop else tuple(cand.parts)
