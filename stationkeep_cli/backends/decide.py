@@ -931,29 +931,40 @@ def _fill(whole: Obligation, cex: dict) -> dict:
 def raw_key(f, choice: str, names) -> str | None:
     """A cache key of the formula exactly as built (no simplification: cheap, and the same in
     every run that builds the same formula); None when it holds a float."""
-    out: list = []
-
-    def walk(e):
-        if isinstance(e, sympy.Dummy):      # distinct dummies may share a name
-            out.append(f"D{e.name}:{e.dummy_index}:{sorted(e.assumptions0.items())}")
-        elif isinstance(e, sympy.Symbol):
-            out.append(f"S{type(e).__name__}:{e.name}:{sorted(e.assumptions0.items())}")
-        elif isinstance(e, sympy.Rational):
-            out.append(f"Q{e.p}/{e.q}")
-        elif isinstance(e, sympy.Float):
-            raise ValueError("float")
-        elif not e.args:
-            out.append(f"{type(e).__name__}:{e}")
-        else:
-            out.append(f"{type(e).__name__}:{getattr(e, 'rel_op', '')}(")
-            for a in e.args:
-                walk(a)
-            out.append(")")
     try:
-        walk(f)
+        text = _raw_text(f)
     except (ValueError, RecursionError):
         return None
-    return _key("raw:" + "".join(out), choice, names)
+    return _key("raw:" + text, choice, names)
+
+
+_RAW_TEXT: dict = {}      # sympy node -> _raw_text(node): a function of the node (== is structural)
+_RAW_MAX = 50000
+
+
+def _raw_text(e) -> str:
+    """The exact text of a node for ``raw_key``: its type, names, assumptions and numbers,
+    its arguments' texts in order (memoised: obligations share their context and atoms)."""
+    text = _RAW_TEXT.get(e)
+    if text is not None:
+        return text
+    if isinstance(e, sympy.Dummy):      # distinct dummies may share a name
+        text = f"D{e.name}:{e.dummy_index}:{sorted(e.assumptions0.items())}"
+    elif isinstance(e, sympy.Symbol):
+        text = f"S{type(e).__name__}:{e.name}:{sorted(e.assumptions0.items())}"
+    elif isinstance(e, sympy.Rational):
+        text = f"Q{e.p}/{e.q}"
+    elif isinstance(e, sympy.Float):
+        raise ValueError("float")
+    elif not e.args:
+        text = f"{type(e).__name__}:{e}"
+    else:
+        text = (f"{type(e).__name__}:{getattr(e, 'rel_op', '')}("
+                + "".join(_raw_text(a) for a in e.args) + ")")
+    if len(_RAW_TEXT) > _RAW_MAX:
+        _RAW_TEXT.clear()
+    _RAW_TEXT[e] = text
+    return text
 
 
 class _Task:
@@ -968,8 +979,12 @@ class _Task:
         self.cache = _Cache(Path(cfg["cache_dir"]) if cfg["cache_dir"] else None)
         self.info = {"parts": 0, "cached_parts": 0, "sampled": False}
         self._names: frozenset | None = None
-        self.rkey = (raw_key(ob.closed_formula, self.choice, self.names)
-                     if self.cache.dir is not None else None)
+        if self.cache.dir is None:
+            self.rkey = None
+        elif "raw_key" in cfg:               # the parent's, of the formula it sent
+            self.rkey = cfg["raw_key"]
+        else:
+            self.rkey = raw_key(ob.closed_formula, self.choice, self.names)
 
     def symbol_names(self) -> frozenset:
         """The names of the obligation's free symbols (computed once)."""
@@ -1320,11 +1335,13 @@ class Decider:
         cfg = self._cfg()
         queue = deque()
         cache = _Cache(self.cache_dir)
+        keys: dict = {}                  # index -> raw key (sent: the worker need not redo it)
         for i, ob in enumerate(obs):
             # a proof of the very same formula: no worker needed (refutations are re-checked
             # in the workers, under the time limit)
             t0 = time.monotonic()
             key = raw_key(ob.closed_formula, self.backend, self.names) if cache.dir else None
+            keys[i] = key
             hit = cache.get(key) if key else None
             if hit is not None and hit[0] == "proved":
                 self._record(i, ob, Result(ob.id, hit[1], Verdict.PROVED, None, hit[2],
@@ -1346,7 +1363,8 @@ class Decider:
                     t0 = time.monotonic()
                     limit = self._limit(ob)
                     w.conn.send_bytes(wire.dumps((i, ob.id, ob.closed_formula, ob.kind,
-                                                  {**cfg, "timeout_s": limit})))
+                                                  {**cfg, "timeout_s": limit,
+                                                   "raw_key": keys[i]})))
                     busy[w] = (i, t0, t0 + limit + GRACE_S)
                 now = time.monotonic()
                 wait_s = max(0.0, min(d for _, _, d in busy.values()) - now)
