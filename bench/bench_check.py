@@ -9,7 +9,9 @@ median wall and CPU seconds (CPU of the command and every worker it started):
 * warm:  the unchanged spec again (the whole report is replayed).
 
 Then, in this process, where the time of a cold run goes: loading the spec, building the
-reachability obligations, and the proof search (obligations decided over the Decider).
+reachability obligations, and the proof search (obligations decided over the Decider).  Here
+the stages run one after the other; in the command the build runs in a thread beside the
+proof search of the other claims (prove/reach_build.py), so its wall time is not the sum.
 
     python bench/bench_check.py [SPEC] [--runs N] [--backend auto] [--timeout S]
 """
