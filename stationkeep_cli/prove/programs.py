@@ -50,6 +50,7 @@ from functools import cached_property
 from typing import Callable, Generator
 
 import sympy
+from sympy.core.basic import Basic
 from sympy.core.relational import Relational
 from sympy.logic.boolalg import Boolean, BooleanFunction
 
@@ -62,7 +63,7 @@ __all__ = ["Assign", "AssignAny", "Test", "Seq", "Choice", "Loop", "Evolve", "Bo
            "Connective", "Forall", "InvarianceQuestion", "InvarianceAnswer", "ProofOutcome",
            "Refutation", "bound_variables", "discrete_wp", "is_first_order", "map_formulas", "proof_plan",
            "refutation_plan", "Candidate", "CandidateRequest", "drive_program", "RunQuestion",
-           "substituted"]
+           "substituted", "conjunction"]
 
 MAX_QUESTIONS = 400        # premises one proof may ask; beyond that the rest are unknown
 MAX_UNKNOWN = 8            # premises that ended unknown (time limits) before the rest are not asked
@@ -299,6 +300,32 @@ _SOLUTIONS: dict = {}
 _CONDITIONS: dict = {}
 
 
+def conjunction(facts) -> Boolean:
+    """The conjunction of ``facts`` in their order (nested conjunctions flattened, repeats and
+    ``true`` dropped, ``false`` absorbing), without sympy's And constructor, which
+    canonicalises every comparison and sorts the arguments on each call: a path condition of
+    a dozen facts cost about a millisecond, once per premise.  The same formula (not ``==``
+    to sympy's And, whose arguments are sorted), its conjuncts in the order the program met
+    them."""
+    args: dict = {}
+    stack = list(reversed(facts))
+    while stack:
+        f = stack.pop()
+        if f is sympy.false:
+            return sympy.false
+        if isinstance(f, sympy.And):
+            stack.extend(reversed(f.args))
+        elif f is not sympy.true:
+            args[f] = None
+    if not args:
+        return sympy.true
+    if len(args) == 1:
+        return next(iter(args))
+    out = Basic.__new__(sympy.And, *args)
+    out._argset = frozenset(args)
+    return out
+
+
 def substituted(f, mapping: dict):
     """``f.xreplace(mapping)`` with the comparisons rebuilt unevaluated, as the archives'
     formulas are built (kyx/to_sympy.py): sympy's evaluation of a comparison asks the
@@ -348,7 +375,7 @@ class _State:
         if known is None:
             if len(_CONDITIONS) >= 4096:
                 _CONDITIONS.clear()
-            known = _CONDITIONS[self.facts] = sympy.And(*self.facts)
+            known = _CONDITIONS[self.facts] = conjunction(self.facts)
         return known
 
 

@@ -164,3 +164,14 @@ def test_substitution_keeps_comparisons_unevaluated_and_folds_numbers():
     assert substituted(f, {x: sympy.Integer(2), y: sympy.Integer(0)}) is sympy.true
     assert substituted(f, {x: sympy.Integer(-2)}) is sympy.false
     assert substituted(f, {}) is f and substituted(f, {v: a}) is f
+
+
+def test_a_path_condition_is_the_conjunction_of_its_facts_in_order():
+    from stationkeep_cli.prove.programs import conjunction
+    a, b, c = x > 0, sympy.Le(y, 1, evaluate=False), sympy.Eq(v, 2, evaluate=False)
+    f = conjunction((a, sympy.And(b, c), sympy.true, a))
+    assert f.args == (a, *sympy.And(b, c).args)          # in order, flat, no repeats
+    assert sympy.And(f, a) == sympy.And(a, b, c)          # sympy's And sorts it again
+    assert f.subs({x: 1, y: 0, v: 2}) is sympy.true and f.subs({x: 1, y: 2, v: 2}) is sympy.false
+    assert conjunction((a, sympy.false)) is sympy.false
+    assert conjunction(()) is sympy.true and conjunction((sympy.true, b)) is b
