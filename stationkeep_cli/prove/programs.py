@@ -344,7 +344,7 @@ def substituted(f, mapping: dict):
         args = [substituted(a, mapping) for a in f.args]
         if all(a is b for a, b in zip(args, f.args)):
             return f
-        return f.func(*args)
+        return conjunction(args) if isinstance(f, sympy.And) else f.func(*args)
     return f.xreplace(mapping)
 
 
