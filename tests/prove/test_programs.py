@@ -159,7 +159,7 @@ def test_substitution_keeps_comparisons_unevaluated_and_folds_numbers():
     f = sympy.And(sympy.Ge(x, 0, evaluate=False), sympy.Lt(y, 1, evaluate=False))
     # x -> a**2: sympy would decide a**2 >= 0 over a real a; here it stays a comparison
     g = substituted(f, {x: a ** 2})
-    assert g == sympy.And(sympy.Ge(a ** 2, 0, evaluate=False), sympy.Lt(y, 1, evaluate=False))
+    assert g.args == (sympy.Ge(a ** 2, 0, evaluate=False), sympy.Lt(y, 1, evaluate=False))
     # numbers on both sides are folded, both ways
     assert substituted(f, {x: sympy.Integer(2), y: sympy.Integer(0)}) is sympy.true
     assert substituted(f, {x: sympy.Integer(-2)}) is sympy.false
