@@ -192,6 +192,7 @@ def test_the_reachability_build_in_a_thread_gives_the_claims_of_the_build_before
     assert verdicts(run_plan(model_plan(threaded))) == verdicts(run_plan(model_plan(first)))
 
 
+@pytest.mark.slow   # about 4 s: the default spec's build, the other claims beside it
 def test_a_spec_error_found_by_the_build_in_a_thread_is_raised():
     """A reachability block whose error shows only while it is built (an angle condition that
     cannot be translated): the thread's SpecError comes out of the plan, as without it."""
