@@ -669,19 +669,21 @@ def test_lzz_notes_do_not_depend_on_the_hash_seed():
 
 @pytest.mark.slow
 def test_darboux_children_answer_as_the_builder_does_and_are_gone(monkeypatch):
-    """The Darboux searches run in contained children beside the builder (start_darboux): the
-    obligations are those of the searches run in the builder itself, and no child is left."""
+    """The Darboux searches run in contained children beside the builder (start_darboux), one
+    mode's at a time: the obligations are those of the searches run in the builder itself, and
+    no child is left."""
     import os
 
     from stationkeep_cli.backends.procs import descendants
     from stationkeep_cli.obligations.reach import ReachabilityBuilder, reachability_obligations
     started = []
-    real = ReachabilityBuilder.start_darboux
+    real = ReachabilityBuilder._start_next_darboux
 
     def spy(self):
         real(self)
+        assert len(self.children) <= 1
         started.extend(self.children)
-    monkeypatch.setattr(ReachabilityBuilder, "start_darboux", spy)
+    monkeypatch.setattr(ReachabilityBuilder, "_start_next_darboux", spy)
     beside = reachability_obligations(build_model(load_spec()))
     assert sorted(set(started)) == ["proportional", "turn"] and not descendants(os.getpid())
     monkeypatch.setattr(ReachabilityBuilder, "start_darboux", lambda self: None)
