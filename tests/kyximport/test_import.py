@@ -373,10 +373,13 @@ def test_runner_interrupt_returns_the_finished_plans():
 def test_a_stuck_solver_yields_unknown(monkeypatch, tmp_path):
     from stationkeep_cli.kyximport import tasks
 
-    def stuck(ob, backend, timeout):
+    def stuck(*args):
         time.sleep(120)
 
+    # the entry's init and post are true by their form (answered in the parent): its
+    # invariance search is the task that gets stuck
     monkeypatch.setattr(tasks, "check", stuck)
+    monkeypatch.setattr(tasks, "invariance", stuck)
     monkeypatch.setattr(runner, "GRACE_S", 0.2)
     path = write(tmp_path, ARCHIVE.split("ArchiveEntry")[0] + "ArchiveEntry" + ARCHIVE.split("ArchiveEntry")[1])
     start = time.monotonic()
