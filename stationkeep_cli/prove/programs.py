@@ -37,7 +37,7 @@ path condition); a counterexample to ``path condition -> postcondition``, re-che
 the backends, is such a run.  A hypothesis that had to be weakened (a box in an antecedent)
 makes the search give up: its counterexample might not be a state of the real precondition.
 
-One piece (about 620 lines): the program and formula types, the prover and the refuter are one
+One piece (about 870 lines): the program and formula types, the prover and the refuter are one
 reading of dL's box fragment (the refuter is the prover's symbolic execution with loops
 unrolled at most once and ODEs of duration 0).
 """
