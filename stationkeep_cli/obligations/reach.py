@@ -411,6 +411,7 @@ class ReachabilityBuilder:
         self.children: dict = {}      # mode name -> the child running its Darboux search
         self.pending: list = []       # modes whose Darboux search is still to start
         self.lock = threading.Lock()   # children and pending (stop_searches: another thread)
+        self.deferred: list = []       # (lemma, S, bound, position): existence_proofs
         self.summaries: dict = {}
 
     def _all_formulas(self):
@@ -494,16 +495,33 @@ class ReachabilityBuilder:
         self._exit_obs(lem, reached, entered, lzz_notes)
         if self.uses_angles:
             self._angle_branch_ob(lem, S, XT)
-        proof, existence = self._existence_obs(lem, S, bound0)
+        self.deferred.append((lem, S, bound0, len(self.out)))     # existence_proofs
         if lem.domain is not None:
             self._lift_ob(lem, H)
         self.summaries[name] = {"mode": mode.name, "bound": bound0, "epsilon": eps_term,
                                 "statement": (f"{to_infix(X0C)} -> <{{x' = f_{mode.name} & "
                                               f"{to_infix(lem.H)}}}> ({to_infix(lem.to)})"),
-                                "existence": existence, "conclusion": conclusion,
-                                "existence_proof": proof,
+                                "existence": None, "conclusion": conclusion,
+                                "existence_proof": None,
                                 "S": sympy.And(Sraw, C), "S_tr": S, "X0": X0C, "XT": XT, "H": H,
                                 "eps_how": eps_how}
+
+    def existence_proofs(self):
+        """Each lemma's existence premises (``_existence_obs``), put where ``lemma`` would have
+        put them: searched after every lemma's other premises, when the modes' Darboux searches
+        (start_darboux) have had the time to finish beside them."""
+        offset = 0
+        for lem, S, bound0, slot in self.deferred:
+            before, self.out = self.out, []
+            try:
+                proof, existence = self._existence_obs(lem, S, bound0)
+            finally:
+                made, self.out = self.out, before
+            self.out[slot + offset:slot + offset] = made
+            offset += len(made)
+            self.summaries[lem.name]["existence"] = existence
+            self.summaries[lem.name]["existence_proof"] = proof
+        self.deferred = []
 
     def _epsilon(self, lem: Lemma, S, dp):
         """The lemma's epsilon: given, or the largest found on S; how it was found; its notes."""
@@ -691,12 +709,10 @@ class ReachabilityBuilder:
         return (mode.field, state, self.model.constants, eqs) if state else None
 
     def start_darboux(self):
-        """Start the Darboux search of the lemmas' modes in contained child processes
-        (backends/procs), one at a time in the order the lemmas come: each runs beside the
-        builder, which takes the answer when the existence search asks for it (darboux_pairs)
-        and then starts the next mode's, or kills it (stop_darboux).  One at a time: the
-        builder asks for the first mode's answer soon, and two searches would share the one
-        core the builder leaves."""
+        """Start the Darboux search of each lemma's mode in a contained child process
+        (backends/procs): they run beside the builder, which takes an answer when the existence
+        search asks for it (darboux_pairs; existence_proofs comes after every lemma's other
+        premises, so that the searches have finished by then), or kills them (stop_darboux)."""
         modes = {lem.mode.name: lem.mode for lem in self.R.lemmas.values()}   # each once
         self.pending = list(modes.values())
         self._start_next_darboux()
@@ -704,9 +720,9 @@ class ReachabilityBuilder:
     def _start_next_darboux(self):
         from ..backends.procs import Child
         with self.lock:                 # stop_darboux may run in another thread (stop_searches)
-            while self.pending and not self.children:
+            while self.pending:
                 mode = self.pending.pop(0)
-                if mode.name in self.darboux:
+                if mode.name in self.darboux or mode.name in self.children:
                     continue
                 args = self._darboux_args(mode)
                 if args is not None:
@@ -1022,6 +1038,7 @@ def reachability_obligations(model: HybridModel) -> list[Obligation]:
         try:
             for lem in R.lemmas.values():
                 b.lemma(lem)
+            b.existence_proofs()
         finally:
             b.stop_darboux()
         glue = b.chain()
@@ -1040,7 +1057,8 @@ _LIVE: set = set()        # builders at work (their Darboux children: stop_searc
 
 def obligations_so_far(model: HybridModel) -> list:
     """The obligations a build of the model's reachability block at work (in another thread)
-    has made so far, in order ([] when none is at work): they are final as made."""
+    has made so far ([] when none is at work): each is final as made, but existence_proofs
+    inserts the existence premises before others made earlier (take new ones by identity)."""
     for b in list(_LIVE):
         if b.model is model:
             return list(b.out)

@@ -104,11 +104,11 @@ def _while_built(model: HybridModel, build: ReachBuild, early: dict) -> Generato
     """The obligations of a build at work, in batches as they are made, until it is done;
     their results go to ``early``."""
     from ..obligations.reach import obligations_so_far
-    wait, seen = 0.0, 0
+    wait, seen = 0.0, set()
     while not build.done(wait):
-        new = obligations_so_far(model)[seen:]
+        new = [o for o in obligations_so_far(model) if id(o) not in seen]
         if new:
-            seen += len(new)
+            seen |= {id(o) for o in new}
             for o, r in zip(new, (yield new)):
                 early[id(o)] = (o, r)
             wait = 0.0

@@ -670,8 +670,8 @@ def test_lzz_notes_do_not_depend_on_the_hash_seed():
 @pytest.mark.slow
 def test_darboux_children_answer_as_the_builder_does_and_are_gone(monkeypatch):
     """The Darboux searches run in contained children beside the builder (start_darboux), one
-    mode's at a time: the obligations are those of the searches run in the builder itself, and
-    no child is left."""
+    per mode: the obligations are those of the searches run in the builder itself, and no child
+    is left."""
     import os
 
     from stationkeep_cli.backends.procs import descendants
@@ -681,7 +681,6 @@ def test_darboux_children_answer_as_the_builder_does_and_are_gone(monkeypatch):
 
     def spy(self):
         real(self)
-        assert len(self.children) <= 1
         started.extend(self.children)
     monkeypatch.setattr(ReachabilityBuilder, "_start_next_darboux", spy)
     beside = reachability_obligations(build_model(load_spec()))
