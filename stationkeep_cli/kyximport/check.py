@@ -489,6 +489,8 @@ class _Planner:
                 self.gave_up.append("the invariant generator ran out of time")
             return None, f"the invariant generator did not finish ({out.kind})"
         self.unknown_spent += out.get("unknown_seconds", 0.0)
+        if out.get("cut_short"):         # not every candidate of it was decided: unknown
+            self.gave_up.append("the invariant generator was stopped by its time budget")
         cand = generated_candidate(out)
         if cand is None:
             return None, f"no invariant generated: {out['reason']}"

@@ -42,12 +42,14 @@ def imported_problem(imp) -> Problem:
 class Budgeted:
     """A decider that decides while its budget lasts: past ``deadline`` (time.monotonic()) an
     obligation is answered unknown without being decided (never proved: the generator accepts
-    nothing unknown).  ``unknown_seconds``: the time of the obligations that ended unknown."""
+    nothing unknown).  ``unknown_seconds``: the time of the obligations that ended unknown;
+    ``refused``: how many were not decided for want of budget."""
 
     def __init__(self, decider, deadline: float | None):
         self.decider = decider
         self.deadline = deadline
         self.unknown_seconds = 0.0
+        self.refused = 0
 
     def decide(self, obs: list) -> list:
         out = []
@@ -55,6 +57,7 @@ class Budgeted:
             if self.deadline is not None and self.deadline - time.monotonic() < 0.05:
                 out.append(Result(ob.id, "-", Verdict.UNKNOWN, None,
                                   "not decided: the generator's time budget is used up"))
+                self.refused += 1
                 continue
             t0 = time.monotonic()
             (r,) = self.decider.decide([ob])
@@ -99,7 +102,8 @@ def generated_candidate(summary: dict):
 def generated_task(imp, backend: str, timeout: float, budget: float, degree: int = 3) -> dict:
     """A worker task (runner.Task): the generator for one entry with its own decider (closed at
     the end; ``timeout`` per obligation, nothing decided after ``budget`` seconds).  Returns
-    {closed, parts, found_by, proofs, reason, seconds, unknown_seconds}."""
+    {closed, parts, found_by, proofs, reason, seconds, unknown_seconds, cut_short} (cut_short:
+    the budget stopped it, an obligation not decided or a stage not begun)."""
     from ..backends.decide import Decider
     with Decider("z3" if backend == "z3" else "auto", timeout_s=timeout, jobs=1) as decider:
         budgeted = Budgeted(decider, time.monotonic() + budget)
@@ -108,4 +112,6 @@ def generated_task(imp, backend: str, timeout: float, budget: float, degree: int
     return {"closed": out.closed, "parts": out.parts,
             "found_by": [c.found_by for c in out.conjuncts],
             "proofs": [dict(c.proofs) for c in out.conjuncts], "reason": out.reason,
-            "seconds": out.seconds, "unknown_seconds": budgeted.unknown_seconds}
+            "seconds": out.seconds, "unknown_seconds": budgeted.unknown_seconds,
+            "cut_short": budgeted.refused > 0 or any(
+                n.startswith("the time budget ran out") for n in out.notes)}
