@@ -4,8 +4,21 @@ The obligation's negation is handed to z3; unsat means PROVED, sat REFUTED with 
 exact counterexample (rationals, or algebraic numbers as roots of their polynomial), and
 unknown/timeouts UNKNOWN.  Anything the converter does not know (pi, cos, sqrt, floats,
 non-integer powers) is UNKNOWN, never PROVED.
+
+Two strategies in turn (``STRATEGIES``), in one fresh context: z3's ``qfnra-nlsat`` tactic
+alone for at most ``NLSAT_FIRST_S``, then, when it answered unknown (gave up, or used its
+share) and time is left, z3's own QF_NRA strategy (``SolverFor``: nlsat first too, then other
+configurations) for the rest of the time limit.  Measured (bench/bench_decide.py, issue 10 §5):
+the same sat/unsat/unknown answer on every one of about 700 distinct formulas (the obligations
+of ``check`` on the default spec and models/, tests/cases.py, the check-kyx premises of
+benchmarks-basic and benchmarks-nonlinear2, true and false ball/sphere families up to 5
+variables and degree 24, at 5 s and 10 s), with the nlsat tactic's check 1.6-2x faster (it
+skips the QF_NRA strategy's extra preprocessing); the second strategy is the fall-back that
+keeps every answer the former single solver gave when nlsat gives up early.
 """
 from __future__ import annotations
+
+import time
 
 import sympy
 
@@ -14,7 +27,8 @@ from ..errors import Unsupported
 from ..obligation import Obligation
 from .base import Backend, Raw
 
-__all__ = ["Z3Backend", "to_z3", "value", "version", "decision_context"]
+__all__ = ["Z3Backend", "to_z3", "value", "version", "decision_context", "STRATEGIES",
+           "NLSAT_FIRST_S"]
 
 try:  # a backend whose library is missing is simply unavailable
     import z3
@@ -129,7 +143,7 @@ def _algebraic(number, ctx, table, facts):
 
 def decision_context():
     """A fresh z3 context for one decision (or one builder's question).  Not one context
-    shared by a process's decisions, although creating one costs about 12 ms: z3's time then
+    shared by a process's decisions, although creating one costs about 2-3 ms: z3's time then
     depends on the history of the process (nlsat orders variables by the context's terms), and
     ``reachability/reach3/invariance/closed`` of a test variant took 20 s after the default
     spec's obligations had been decided in the same context, 0.2 s in a fresh one (a premise
@@ -167,6 +181,26 @@ def value(v) -> sympy.Expr:
 _value = value   # the former private name
 
 
+NLSAT_FIRST_S = 5.0   # the nlsat tactic's share of a decision: as long as z3's QF_NRA strategy
+                      # gives its own first stage (nlsat) before it tries other configurations
+
+
+def nlsat_solver(ctx):
+    """z3's ``qfnra-nlsat`` tactic as a solver: nlsat after its own preprocessing only."""
+    return z3.Tactic("qfnra-nlsat", ctx).solver()
+
+
+def qf_nra_solver(ctx):
+    """z3's QF_NRA strategy (the former single solver): a portfolio of nlsat configurations
+    and other engines, with more preprocessing."""
+    return z3.SolverFor("QF_NRA", ctx=ctx)
+
+
+# (name, solver factory, at most this many seconds -- None: the rest of the time limit)
+STRATEGIES = (("nlsat", nlsat_solver, NLSAT_FIRST_S), ("QF_NRA", qf_nra_solver, None))
+_LEAST_S = 0.01       # a strategy is not started with less time than this
+
+
 class Z3Backend(Backend):
     name = "z3"
 
@@ -177,23 +211,36 @@ class Z3Backend(Backend):
         return version()
 
     def decide(self, ob: Obligation, timeout_s: float = 30.0) -> Raw:
+        deadline = time.monotonic() + timeout_s
         ctx = decision_context()
         table: dict = {}
         facts: list = []
         goal = to_z3(ob.closed_formula, ctx, table, facts)     # Unsupported: UNKNOWN
         if facts:
             goal = z3.Implies(z3.And(facts), goal)
-        solver = z3.SolverFor("QF_NRA", ctx=ctx)
-        solver.set("timeout", max(1, int(timeout_s * 1000)))
-        solver.add(z3.Not(goal))
-        answer = solver.check()
-        if answer == z3.unsat:
-            return Raw("proved", "negation unsatisfiable (nlsat)")
-        if answer == z3.unknown:
-            return Raw("unknown", f"z3: {solver.reason_unknown()}")
-        model = solver.model()
-        cex = {}
-        symbols = [(k, c) for k, c in table.items() if isinstance(k, sympy.Symbol)]
-        for sym, const in sorted(symbols, key=lambda kv: kv[0].name):
-            cex[sym.name] = value(model.eval(const, model_completion=True))
-        return Raw("counterexample", "counterexample (z3 model)", cex)
+        negation = z3.Not(goal)
+        gave_up: list = []          # "strategy: z3's reason" of each unknown answer
+        for name, make, most_s in STRATEGIES:
+            left = deadline - time.monotonic()
+            if gave_up and left < _LEAST_S:
+                break
+            budget = left if most_s is None else min(left, most_s)
+            solver = make(ctx)
+            solver.set("timeout", max(1, int(budget * 1000)))
+            solver.add(negation)
+            answer = solver.check()
+            after = f", after {'; '.join(gave_up)}" if gave_up else ""
+            if answer == z3.unsat:
+                return Raw("proved", f"negation unsatisfiable ({name}{after})")
+            if answer == z3.sat:
+                return Raw("counterexample", f"counterexample (z3 model, {name}{after})",
+                           _counterexample(solver.model(), table))
+            gave_up.append(f"{name}: {solver.reason_unknown()}")
+        return Raw("unknown", f"z3: {'; '.join(gave_up)}")
+
+
+def _counterexample(model, table: dict) -> dict:
+    """The model's exact value of each of the formula's symbols (by name)."""
+    symbols = [(k, c) for k, c in table.items() if isinstance(k, sympy.Symbol)]
+    return {sym.name: value(model.eval(const, model_completion=True))
+            for sym, const in sorted(symbols, key=lambda kv: kv[0].name)}
