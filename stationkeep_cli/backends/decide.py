@@ -76,7 +76,7 @@ from ..obligation import Obligation, Provenance
 from ..resources import cache_directory
 from .base import Result, Verdict, exact_sign, Undecided, falsifies
 from . import procs, wire
-from .procs import Child, become_subreaper, kill_descendants, kill_tree
+from .procs import Child, become_subreaper, fork, kill_descendants, kill_tree
 from .simplify import (REVERSED, Simplifier, simplified_parts, simplify, split,  # noqa: F401
                        split_pairs)
 
@@ -1221,7 +1221,12 @@ def _worker_main(conn) -> None:  # pragma: no cover - runs in the worker
 class _Worker:
     def __init__(self, others):
         parent, child = Pipe()
-        pid = os.fork()
+        try:
+            pid = fork()               # a Ctrl-C meanwhile: the new worker is killed, then raised
+        except KeyboardInterrupt:
+            parent.close()
+            child.close()
+            raise
         if pid == 0:  # pragma: no cover - the worker
             try:
                 parent.close()

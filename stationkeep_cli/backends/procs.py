@@ -24,10 +24,12 @@ import os
 import pickle
 import select
 import signal
+import threading
 import time
+from contextlib import contextmanager
 
 __all__ = ["become_subreaper", "descendants", "kill_tree", "kill_descendants", "Child",
-           "contained_call", "await_child", "reap"]
+           "contained_call", "await_child", "reap", "deferred_interrupts", "fork"]
 
 PR_SET_CHILD_SUBREAPER = 36
 
@@ -122,6 +124,61 @@ def reap() -> None:
             return
 
 
+@contextmanager
+def deferred_interrupts():
+    """A Ctrl-C (SIGINT) that arrives in the main thread inside the block is held back and
+    raised as KeyboardInterrupt when the block ends (elsewhere: nothing changes).
+
+    For forks: CPython runs Python at-fork handlers around ``os.fork()`` (logging's takes its
+    module lock before and releases it after) and swallows an exception raised in them as
+    unraisable.  A Ctrl-C landing there was lost -- the run went on and exited 0 -- and could
+    leave logging's lock held, so that the next fork (the reachability build's, in a thread)
+    waited for it forever: ``check`` hung after Ctrl-C."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list = []
+    try:
+        old = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
+    except (ValueError, OSError):  # pragma: no cover - no signals here
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+    if pending and callable(old):
+        old(signal.SIGINT, None)       # the handler it would have run (default: KeyboardInterrupt)
+
+
+def fork() -> int:
+    """``os.fork()`` that loses no Ctrl-C (see ``deferred_interrupts``).  The child starts with
+    SIGINT ignored (every child here is stopped by its parent, never by Ctrl-C).  When a
+    Ctrl-C came during the fork, the parent kills the new child before raising
+    KeyboardInterrupt: its caller never learns its pid, so nothing else could."""
+    pending: list = []
+    old = None
+    if threading.current_thread() is threading.main_thread():
+        try:
+            old = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
+        except (ValueError, OSError):  # pragma: no cover - no signals here
+            old = None
+    pid = os.fork()
+    if pid == 0:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        return 0
+    if old is not None:
+        signal.signal(signal.SIGINT, old)
+        if pending and callable(old):
+            _signal(pid, signal.SIGKILL)
+            try:
+                os.waitpid(pid, 0)
+            except ChildProcessError:
+                pass
+            old(signal.SIGINT, None)   # the handler it would have run (default: KeyboardInterrupt)
+    return pid
+
+
 SPAWNED = 0     # contained children started by this process (so far)
 
 
@@ -132,7 +189,12 @@ class Child:
         global SPAWNED
         SPAWNED += 1
         r, w = os.pipe()
-        pid = os.fork()
+        try:
+            pid = fork()
+        except KeyboardInterrupt:
+            os.close(r)
+            os.close(w)
+            raise
         if pid == 0:  # pragma: no cover - runs in the child
             try:
                 os.close(r)

@@ -134,7 +134,15 @@ class _Worker:
         # run_plans always stops or kills its workers, and a worker whose parent is gone sees
         # its pipe close and exits
         self.proc = ctx.Process(target=_worker_main, args=(child,), daemon=False)
-        self.proc.start()
+        from ..backends.procs import deferred_interrupts
+        try:
+            with deferred_interrupts():    # a Ctrl-C during the fork: raised after it, not lost
+                self.proc.start()
+        except KeyboardInterrupt:          # ... once the new worker (unknown to the caller) is gone
+            if self.proc.pid is not None:
+                self.proc.kill()
+                self.proc.join()
+            raise
         child.close()
         self.task = None          # (task_id, Task, deadline, started)
 
