@@ -8,13 +8,13 @@ non-integer powers) is UNKNOWN, never PROVED.
 Two strategies in turn (``STRATEGIES``), in one fresh context: z3's ``qfnra-nlsat`` tactic
 alone for at most ``NLSAT_FIRST_S``, then, when it answered unknown (gave up, or used its
 share) and time is left, z3's own QF_NRA strategy (``SolverFor``: nlsat first too, then other
-configurations) for the rest of the time limit.  Measured (bench/bench_decide.py, issue 10 §5):
-the same sat/unsat/unknown answer on every one of about 700 distinct formulas (the obligations
-of ``check`` on the default spec and models/, tests/cases.py, the check-kyx premises of
-benchmarks-basic and benchmarks-nonlinear2, true and false ball/sphere families up to 5
-variables and degree 24, at 5 s and 10 s), with the nlsat tactic's check 1.6-2x faster (it
-skips the QF_NRA strategy's extra preprocessing); the second strategy is the fall-back that
-keeps every answer the former single solver gave when nlsat gives up early.
+configurations) for the rest of the time limit.  Measured (bench/bench_decide.py, issue 10 §5)
+against QF_NRA alone (the former single solver): the same sat/unsat/unknown answer on about 700
+distinct formulas (the obligations of ``check`` on the default spec and models/, tests/cases.py,
+the check-kyx premises of benchmarks-basic and benchmarks-nonlinear2 at 10 s, true and false
+ball/sphere families up to 5 variables and degree 24), the decided ones 1.3x faster in all (z3's
+check alone 1.6-2x: the tactic skips the QF_NRA strategy's extra preprocessing).  The fall-back
+keeps the answers that QF_NRA finds after nlsat gives up or has used its share.
 """
 from __future__ import annotations
 
@@ -181,8 +181,10 @@ def value(v) -> sympy.Expr:
 _value = value   # the former private name
 
 
-NLSAT_FIRST_S = 5.0   # the nlsat tactic's share of a decision: as long as z3's QF_NRA strategy
-                      # gives its own first stage (nlsat) before it tries other configurations
+NLSAT_FIRST_S = 1.0   # the nlsat tactic's share of a decision.  Short: the fall-back starts its
+# own stages again from its first (nlsat, about 5 s, then other configurations); with a 5 s
+# share, two true families of bench/bench_decide.py that QF_NRA alone proves in 7-10 s were
+# unknown at a 10 s time limit.  A part that nlsat needs more than 1 s for costs 1 s more.
 
 
 def nlsat_solver(ctx):
