@@ -5,13 +5,18 @@
 1. the default spec's obligations: cold cache vs warm, ``auto`` (the race) vs ``z3`` alone;
 2. tests/cases.py (true and false claims): the same;
 3. QEPCAD B's share of the race (``qepcad_suits``): each backend alone on families of true
-   claims by number of variables and degree, time limit 5 s.
+   claims by number of variables and degree, time limit 5 s;
+4. z3's strategies (``z3backend.STRATEGIES``: the nlsat tactic first, z3's QF_NRA strategy as
+   the fall-back) against QF_NRA alone (the former single solver), the z3 backend called
+   directly on the obligations of 1 and 2 and on the families of 3 (time limit 5 s): answers,
+   where they differ, and seconds (best of three for 1 and 2).
 
 Wall seconds, and CPU seconds of this process plus every process it started (workers, racers,
 solver children: ``RUSAGE_CHILDREN`` after the Decider is closed and its workers reaped).
 """
 from __future__ import annotations
 
+import math
 import resource
 import sys
 import tempfile
@@ -93,6 +98,32 @@ def qepcad_share(timeout_s=5.0):
         print(f"| {name} | {n} | {d} | {qepcad_suits(f)} | " + " | ".join(row) + " |")
 
 
+def z3_strategies(title, obs, timeout_s=5.0, repeats=3):
+    from stationkeep_cli.backends import z3backend
+    configurations = {"nlsat, then QF_NRA": z3backend.STRATEGIES,
+                      "QF_NRA alone": (("QF_NRA", z3backend.qf_nra_solver, None),)}
+    best = {name: [math.inf] * len(obs) for name in configurations}
+    answers = {name: [None] * len(obs) for name in configurations}
+    backend = z3backend.Z3Backend()
+    try:
+        for _ in range(repeats):
+            for i, ob in enumerate(obs):
+                for name, strategies in configurations.items():
+                    z3backend.STRATEGIES = strategies
+                    r = backend.check(ob, timeout_s)
+                    best[name][i] = min(best[name][i], r.seconds)
+                    answers[name][i] = str(r.verdict)
+    finally:
+        z3backend.STRATEGIES = configurations["nlsat, then QF_NRA"]
+    print(f"\n## z3 strategies: {title} ({len(obs)} obligations, time limit {timeout_s:g} s)\n")
+    print("| strategies | verdicts | seconds | answers unlike QF_NRA alone |")
+    print("|---|---|---|---|")
+    for name in configurations:
+        verdicts = ", ".join(f"{n} {v}" for v, n in sorted(Counter(answers[name]).items()))
+        differ = sum(a != b for a, b in zip(answers[name], answers["QF_NRA alone"]))
+        print(f"| {name} | {verdicts} | {sum(best[name]):.2f} | {differ} |")
+
+
 def main():
     from cases import CASES
     from stationkeep_cli.commands.support import load_model
@@ -102,8 +133,13 @@ def main():
     print(f"default spec: {len(default)} obligations built in {time.perf_counter() - t0:.2f} s")
     table("default spec", default)
     table("tests/cases.py", [c.obligation() for c in CASES])
+    z3_strategies("default spec", default)
+    z3_strategies("tests/cases.py", [c.obligation() for c in CASES])
     if "--quick" not in sys.argv:
         qepcad_share()
+        z3_strategies("families of 3", [Obligation(f"{name}/{n}/{d}", f, "", Provenance("bench"),
+                                                   "implication")
+                                        for name, n, d, f in families()], repeats=1)
 
 
 if __name__ == "__main__":
