@@ -414,7 +414,6 @@ def _probe(*scenarios: str) -> dict[str, tuple[dict, set]]:
     return {a["scenario"]: (a, names) for a, names in zip(answers, seen)}
 
 
-@pytest.mark.slow
 def test_deadlines_and_ctrl_c_leave_no_process_behind():
     """A deadline is honoured (the Decider in auto mode; cvc5 and its solver child), Ctrl-C
     kills every worker at once, and nothing is left, in one probe (issue 10 section 3)."""

@@ -258,7 +258,6 @@ def test_a_run_that_must_leave_the_domain_is_no_counterexample():
     assert o.verdict == "proved", o.reason
 
 
-@pytest.mark.slow
 def test_violated_in_simulation_is_not_proved_never_false(tmp_path):
     # x' = x^2 from x = 1 blows up at t = 1: no closed form, the simulation sees x > 2
     text = ('ArchiveEntry "blow-up"\nProgramVariables Real x; End.\n'
@@ -368,7 +367,6 @@ def test_runner_interrupt_returns_the_finished_plans():
     assert info.value.outcomes["a"][0] == "done" and "b" not in info.value.outcomes
 
 
-@pytest.mark.slow
 @needs_fork
 def test_a_stuck_solver_yields_unknown(monkeypatch, tmp_path):
     from stationkeep_cli.kyximport import tasks

@@ -136,7 +136,6 @@ def test_each_method_on_a_set_that_is_not_a_differential_invariant():
     assert got["auto"].proofs["only"].rule == "dbx"
 
 
-@pytest.mark.slow
 def test_lzz_method_on_a_false_invariant_names_a_leaving_state():
     text = mutate(default_text(), "    post: d^2 + 2*d*h <= 0", "    post: d^2 + 2*d*h <= 0\n    method: lzz")
     text = mutate(text, "control: {u: 1}", "control: {u: 2}")

@@ -147,7 +147,6 @@ def test_only_selects_claims_and_what_they_rest_on(default_model):
     assert select(model, ("nothing",)) == []
 
 
-@pytest.mark.slow
 def test_an_inductive_invariant_too_weak_for_post_is_not_called_non_inductive(tmp_path):
     """x^2 + y^2 <= 4 is invariant under the rotation but does not imply x <= 3/2: the reason
     says its post premise fails (not "not shown inductive") and offers a generated one."""
