@@ -134,7 +134,8 @@ def deferred_interrupts():
     unraisable.  A Ctrl-C landing there was lost -- the run went on and exited 0 -- and could
     leave logging's lock held, so that the next fork (the reachability build's, in a thread)
     waited for it forever: ``check`` hung after Ctrl-C."""
-    if threading.current_thread() is not threading.main_thread():
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGINT) is None:    # a handler Python cannot restore
         yield
         return
     pending: list = []
@@ -158,7 +159,8 @@ def fork() -> int:
     KeyboardInterrupt: its caller never learns its pid, so nothing else could."""
     pending: list = []
     old = None
-    if threading.current_thread() is threading.main_thread():
+    if threading.current_thread() is threading.main_thread() \
+            and signal.getsignal(signal.SIGINT) is not None:  # else one Python cannot restore
         try:
             old = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
         except (ValueError, OSError):  # pragma: no cover - no signals here
