@@ -491,6 +491,9 @@ class _Planner:
         self.unknown_spent += out.get("unknown_seconds", 0.0)
         if out.get("cut_short"):         # not every candidate of it was decided: unknown
             self.gave_up.append("the invariant generator was stopped by its time budget")
+        elif out.get("unknown_seconds", 0.0) > 0:    # some of its premises hit a time limit
+            self.gave_up.append("some of the invariant generator's obligations hit their "
+                                "time limit")
         cand = generated_candidate(out)
         if cand is None:
             return None, f"no invariant generated: {out['reason']}"
