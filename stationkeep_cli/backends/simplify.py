@@ -24,8 +24,8 @@ unknown).
 from __future__ import annotations
 
 import sympy
-from sympy.core.basic import Basic
 
+from ..maths.lie import unevaluated_lattice
 from .base import Undecided, exact_sign
 
 __all__ = ["REVERSED", "Simplifier", "simplify", "split", "split_pairs", "simplified_parts",
@@ -107,14 +107,6 @@ def _monomial_key(m) -> tuple:
     return tuple(sorted(out))
 
 
-def _lattice(cls, args: tuple):
-    """``cls(*args)`` (args already flat, distinct, neither true nor false) without sympy's
-    canonicalising constructor."""
-    obj = Basic.__new__(cls, *args)
-    obj._argset = frozenset(args)
-    return obj
-
-
 class Simplifier:
     """Negation normal form with normalised atoms, memoised (see the module docstring).  One
     instance may serve many formulas: ``memo`` maps (comparison, polarity) to its atom."""
@@ -189,7 +181,7 @@ class Simplifier:
             return unit
         if len(out) == 1:
             return next(iter(out))
-        return _lattice(cls, tuple(out))
+        return unevaluated_lattice(cls, tuple(out))
 
     def parts(self, f) -> list:
         """The parts of ``f`` (``split_pairs``), each simplified as ``simplify`` does (a part

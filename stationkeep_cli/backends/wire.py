@@ -20,19 +20,14 @@ from sympy import Add, And, Basic, Implies, Mul, Not, Or, Pow
 from sympy.core.relational import (Equality, GreaterThan, LessThan, StrictGreaterThan,
                                    StrictLessThan, Unequality)
 
+from ..maths.lie import unevaluated_lattice
+
 __all__ = ["dumps", "loads"]
 
 
 def _assoc(cls, args):
     """A sum or product as AssocOp.__new__ makes it from its flattened arguments."""
     return cls._from_args(args)
-
-
-def _lattice(cls, args):
-    """``And`` / ``Or`` as LatticeOp.__new__ makes it from its (ordered) arguments."""
-    obj = Basic.__new__(cls, *args)
-    obj._argset = frozenset(args)
-    return obj
 
 
 def _plain(cls, args):
@@ -59,7 +54,7 @@ class _Pickler(pickle.Pickler):
         if t in _PLAIN:
             return _plain, (t, obj.args)
         if t in _LATTICE:
-            return _lattice, (t, obj.args)
+            return unevaluated_lattice, (t, obj.args)   # as LatticeOp.__new__ makes it
         if t is Pow:
             return _power, obj.args
         return NotImplemented

@@ -5,7 +5,7 @@ from typing import Mapping
 
 import sympy
 
-__all__ = ["lie_derivative", "higher_lie_derivatives"]
+__all__ = ["lie_derivative", "higher_lie_derivatives", "unevaluated_lattice"]
 
 
 def lie_derivative(expr: sympy.Expr, field: Mapping[sympy.Symbol, sympy.Expr]) -> sympy.Expr:
@@ -19,6 +19,17 @@ def higher_lie_derivatives(expr: sympy.Expr, field: Mapping[sympy.Symbol, sympy.
     for _ in range(n):
         out.append(lie_derivative(out[-1], field))
     return out
+
+
+def unevaluated_lattice(cls, args):
+    """``cls(*args)`` for ``cls`` And or Or, built as sympy's constructor builds its result
+    (the arguments and their set) but without its evaluation, which canonicalises and sorts
+    every argument on each call.  ``args``: flat, distinct, neither true nor false; their order
+    is kept (the same object as sympy's only when they come in sympy's order)."""
+    from sympy.core.basic import Basic
+    obj = Basic.__new__(cls, *args)
+    obj._argset = frozenset(args)
+    return obj
 
 
 def atoms_nnf(formula):

@@ -50,11 +50,11 @@ from functools import cached_property
 from typing import Callable, Generator
 
 import sympy
-from sympy.core.basic import Basic
 from sympy.core.relational import Relational
 from sympy.logic.boolalg import Boolean, BooleanFunction
 
 from ..backends.base import Result, Verdict
+from ..maths.lie import unevaluated_lattice
 from ..obligation import Obligation, Provenance, implication
 from .invariance import ODE
 from .plans import parallel
@@ -321,9 +321,7 @@ def conjunction(facts) -> Boolean:
         return sympy.true
     if len(args) == 1:
         return next(iter(args))
-    out = Basic.__new__(sympy.And, *args)
-    out._argset = frozenset(args)
-    return out
+    return unevaluated_lattice(sympy.And, tuple(args))
 
 
 def substituted(f, mapping: dict):
