@@ -127,7 +127,8 @@ def reap() -> None:
 @contextmanager
 def deferred_interrupts():
     """A Ctrl-C (SIGINT) that arrives in the main thread inside the block is held back and
-    raised as KeyboardInterrupt when the block ends (elsewhere: nothing changes).
+    raised as KeyboardInterrupt when the block ends (elsewhere: nothing changes).  A child
+    forked inside the block leaves it with SIGINT ignored, and raises nothing.
 
     For forks: CPython runs Python at-fork handlers around ``os.fork()`` (logging's takes its
     module lock before and releases it after) and swallows an exception raised in them as
@@ -138,6 +139,7 @@ def deferred_interrupts():
             or signal.getsignal(signal.SIGINT) is None:    # a handler Python cannot restore
         yield
         return
+    pid = os.getpid()
     pending: list = []
     try:
         old = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
@@ -147,37 +149,31 @@ def deferred_interrupts():
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, old)
-    if pending and callable(old):
+        forked = os.getpid() != pid
+        signal.signal(signal.SIGINT, signal.SIG_IGN if forked else old)
+    if pending and callable(old) and not forked:
         old(signal.SIGINT, None)       # the handler it would have run (default: KeyboardInterrupt)
 
 
 def fork() -> int:
-    """``os.fork()`` that loses no Ctrl-C (see ``deferred_interrupts``).  The child starts with
+    """``os.fork()`` that loses no Ctrl-C (``deferred_interrupts``).  The child starts with
     SIGINT ignored (every child here is stopped by its parent, never by Ctrl-C).  When a
     Ctrl-C came during the fork, the parent kills the new child before raising
     KeyboardInterrupt: its caller never learns its pid, so nothing else could."""
-    pending: list = []
-    old = None
-    if threading.current_thread() is threading.main_thread() \
-            and signal.getsignal(signal.SIGINT) is not None:  # else one Python cannot restore
-        try:
-            old = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
-        except (ValueError, OSError):  # pragma: no cover - no signals here
-            old = None
-    pid = os.fork()
-    if pid == 0:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        return 0
-    if old is not None:
-        signal.signal(signal.SIGINT, old)
-        if pending and callable(old):
+    pid = -1
+    try:
+        with deferred_interrupts():
+            pid = os.fork()
+    except KeyboardInterrupt:
+        if pid > 0:
             _signal(pid, signal.SIGKILL)
             try:
                 os.waitpid(pid, 0)
             except ChildProcessError:
                 pass
-            old(signal.SIGINT, None)   # the handler it would have run (default: KeyboardInterrupt)
+        raise
+    if pid == 0:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)   # also outside the main thread
     return pid
 
 
