@@ -115,15 +115,9 @@ def check(spec, as_json, junit, timeout, backend, jobs, no_cache, only, verbose,
     try:
         with decider:
             claims = drive(model_plan(model, tuple(only)), recorder)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:        # (drive closed the plan: a build's children are gone)
         interrupted = True
-        from ..obligations.reach import stop_searches
-        stop_searches()              # a reachability build in a thread (spec_claims)
         claims = interrupted_claims(model, _listable(model, tuple(only)), recorder.decided)
-    except BaseException:            # any other end (a spec error from the build, a bug):
-        from ..obligations.reach import stop_searches
-        stop_searches()              # its Darboux children go now, not at their own limit
-        raise
     stats = dict(getattr(decider, "stats", {}) or {})
     notes = [f"backend {n} is not installed: not used"
              for n in stats.get("missing_backends", ())]
@@ -229,13 +223,8 @@ def generate(spec, outdir, timeout, backend, jobs, no_cache):
     from ..render import archive_obligations, render_archives, self_check
 
     model = load_model(spec)
-    try:
-        with make_decider(backend, timeout, jobs, no_cache) as decider:
-            claims = drive(model_plan(model), decider)
-    except BaseException:            # Ctrl-C, a spec error: the build's Darboux children go now
-        from ..obligations.reach import stop_searches
-        stop_searches()
-        raise
+    with make_decider(backend, timeout, jobs, no_cache) as decider:
+        claims = drive(model_plan(model), decider)
     model = _with_generated_invariants(model, claims)
     obligations = archive_obligations(model, claims)
     proofs = {c.id: c.proofs for c in claims}

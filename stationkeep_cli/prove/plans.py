@@ -53,6 +53,9 @@ def drive(plan: Generator, decider) -> Any:
             batch = plan.send(results)
     except StopIteration as stop:
         return stop.value
+    except BaseException:    # Ctrl-C, an error: the plan's own clean-up runs now (closed)
+        plan.close()
+        raise
 
 
 def decide_one(obligation) -> Generator:

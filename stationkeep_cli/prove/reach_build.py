@@ -7,8 +7,9 @@ about a second in the main process; without the thread the workers wait for it. 
 abstraction, coherence and safety claims' first batches are decided meanwhile on the other
 core (bench/bench_check.py).  The thread runs the very call the plan would make, so the
 obligations are the same; the decider's workers are forked before it starts
-(``Decider.start``, called by ``plans.drive``), and a Ctrl-C kills its Darboux children
-(``obligations.reach.stop_searches``).
+(``Decider.start``, called by ``plans.drive``), and a run that ends before it (Ctrl-C, an
+error; ``drive`` closes the plan) kills its Darboux children (``ReachBuild.stop``, from
+``spec_claims.model_plan``).
 """
 from __future__ import annotations
 
@@ -61,6 +62,12 @@ class ReachBuild:
     def done(self, timeout: float) -> bool:
         self.thread.join(timeout)
         return not self.thread.is_alive()
+
+    def stop(self) -> None:
+        """Kill the build's Darboux children (the thread itself is left to die with the
+        process, or to finish its now childless work)."""
+        from ..obligations.reach import stop_searches
+        stop_searches()
 
     def result(self):
         self.thread.join()

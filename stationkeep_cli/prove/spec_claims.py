@@ -459,8 +459,20 @@ def select(model: HybridModel, only: tuple) -> list:
 
 def model_plan(model: HybridModel, only: tuple = ()) -> Generator:
     """A plan deciding the model's claims (those selected by ``only`` and what they rest on);
-    returns [ClaimResult] in report order."""
+    returns [ClaimResult] in report order.  The reachability obligations may be built in a
+    thread meanwhile (reach_build); a run that ends first (Ctrl-C, an error, the plan closed)
+    stops the build's Darboux children."""
     build = background_build(model, only)
+    try:
+        return (yield from _claims_plan(model, only, build))
+    except BaseException:
+        if build is not None:
+            build.stop()
+        raise
+
+
+def _claims_plan(model: HybridModel, only: tuple, build) -> Generator:
+    """model_plan's work, with the build in its thread (or None)."""
     if build is None:
         wanted = set(select(model, only))
     else:                     # every claim: the reachability ones too (built in the thread)
