@@ -720,6 +720,8 @@ class ReachabilityBuilder:
     def _start_next_darboux(self):
         from ..backends.procs import Child
         with self.lock:                 # stop_darboux may run in another thread (stop_searches)
+            if _halted(self.model):
+                self.pending = []
             while self.pending:
                 mode = self.pending.pop(0)
                 if mode.name in self.darboux or mode.name in self.children:
@@ -1065,11 +1067,23 @@ def obligations_so_far(model: HybridModel) -> list:
     return []
 
 
-def stop_searches() -> None:
+_HALTED: dict = {}        # id(model) -> weak reference: its builds start no Darboux child
+
+
+def stop_searches(model: HybridModel | None = None) -> None:
     """Kill the Darboux children of every build at work (one in another thread, when the run
-    is interrupted: that thread is left to die with the process, its children are not)."""
+    is interrupted: that thread is left to die with the process, its children are not).  With
+    ``model``: a build of it that is not at work yet (its thread may not have got there)
+    starts none either -- it searches in its own process, with the same results."""
+    if model is not None:
+        _HALTED[id(model)] = weakref.ref(model)
     for b in list(_LIVE):
         b.stop_darboux()
+
+
+def _halted(model: HybridModel) -> bool:
+    hit = _HALTED.get(id(model))
+    return hit is not None and hit() is model
 _OBLIGATIONS: dict = {}   # id(model) -> (weak reference to the model, obligations)
 
 

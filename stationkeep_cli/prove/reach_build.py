@@ -67,7 +67,7 @@ class ReachBuild:
         """Kill the build's Darboux children (the thread itself is left to die with the
         process, or to finish its now childless work)."""
         from ..obligations.reach import stop_searches
-        stop_searches()
+        stop_searches(self.model)
 
     def result(self):
         self.thread.join()
