@@ -2,8 +2,8 @@
 plans of prove/programs.py, their questions run as worker tasks (runner.py).
 
 * ``proved`` -- every premise of the proof is proved (``reason``: the rule of each loop/ODE);
-* ``false`` -- a run of the discrete steps alone (loops at most once, ODEs of duration 0)
-  violates the postcondition: a counterexample re-checked exactly by the backends;
+* ``false`` -- a run of the discrete steps alone (loops repeated a bounded number of times, ODEs
+  of duration 0) violates the postcondition: a counterexample re-checked exactly by the backends;
 * ``not_proved`` -- some premise failed (never "false": the premise belongs to one method);
 * ``unknown`` -- some premise was not decided (a time limit).
 
@@ -179,8 +179,8 @@ def plan_box_entry(problem: BoxProblem, *, backend: str = "z3", timeout: float =
     if refuted is not None:
         cex = {_dl(str(k), problem): format_value(v)
                for k, v in refuted.result.counterexample.items()}
-        return Outcome(verdict="false", reason="a run of the discrete steps alone (loops at most "
-                       "once, ODEs of duration 0) violates the postcondition",
+        return Outcome(verdict="false", reason="a run of the discrete steps alone (ODEs of "
+                       f"duration 0; {_repetitions(refuted.where)}) violates the postcondition",
                        counterexample=cex, time="0", premise=refuted.obligation.id,
                        backend=backend_text, **base)
     if proved.proved:
@@ -192,6 +192,15 @@ def plan_box_entry(problem: BoxProblem, *, backend: str = "z3", timeout: float =
     detail = "; ".join(proved.failures[:4])
     return Outcome(verdict=verdict, reason=f"not proved: {detail}", backend=backend_text,
                    **base)
+
+
+def _repetitions(path: str) -> str:
+    """How often the loops on a refuter's path (``repeatK`` parts) were repeated, in words."""
+    counts = [part[len("repeat"):] for part in path.split(".") if part.startswith("repeat")]
+    if not counts:
+        return "no loop on the path"
+    return "the loop" + ("s" if len(counts) > 1 else "") + " repeated " + ", ".join(counts) + \
+        (" time" if counts == ["1"] else " times")
 
 
 def _dl(name: str, problem: BoxProblem) -> str:

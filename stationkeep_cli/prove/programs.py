@@ -32,14 +32,14 @@ formula, answered by a ``Result``) or an :class:`InvarianceQuestion` (answered b
 questions; a premise that fails makes the claim *not proved*, never false.
 
 :func:`refutation_plan` looks for a real counterexample: the runs in which every loop repeats at
-most once and every ODE lasts 0 (the discrete steps alone, exactly: tests and domains are in the
-path condition); a counterexample to ``path condition -> postcondition``, re-checked exactly by
+most once (``UNROLL`` times in the deeper search, fewer first) and every ODE lasts 0 (the discrete
+steps alone, exactly: tests and domains are in the path condition); a counterexample to ``path condition -> postcondition``, re-checked exactly by
 the backends, is such a run.  A hypothesis that had to be weakened (a box in an antecedent)
 makes the search give up: its counterexample might not be a state of the real precondition.
 
 One piece (about 870 lines): the program and formula types, the prover and the refuter are one
 reading of dL's box fragment (the refuter is the prover's symbolic execution with loops
-unrolled at most once and ODEs of duration 0).
+unrolled a bounded number of times and ODEs of duration 0).
 """
 from __future__ import annotations
 
@@ -707,16 +707,19 @@ def _moved(f, st: _State, sub: dict, xs) -> sympy.Expr:
 # ------------------------------------------------------------------------------ refutation
 
 MAX_RUN_QUESTIONS = 4      # ODE runs a refutation may ask for
+UNROLL = 8                 # the deeper refutation (``runs``): each loop repeated 0 to 8 times
 
 
 class _Refuter(_Prover):
-    """The runs with loops repeated at most once and ODEs of duration 0; with ``runs``, also
+    """The runs with loops repeated at most once and ODEs of duration 0; with ``runs``, loops
+    repeated up to UNROLL times (fewer repetitions first, within the question budget) and also
     the runs whose first ODE lasts longer (certified by prove/runs.py) when the state before
     it is a plain description of the program variables."""
 
     def __init__(self, *args, runs: bool = False, **kw):
         super().__init__(*args, **kw)
         self.with_runs = runs
+        self.unroll = UNROLL if runs else 1
 
     def counterexample(self, st: _State, f, where: _Where):
         """Sub-plan: a real counterexample to ``f`` in ``st``, or None."""
@@ -731,7 +734,7 @@ class _Refuter(_Prover):
             (r,) = yield [ob]
             if r.verdict is Verdict.REFUTED and (r.counterexample
                                                  or not ob.formula.free_symbols):
-                return Refutation(ob, r)
+                return Refutation(ob, r, where=where.path)
             return None
         if isinstance(f, Box):
             return (yield from self.runs(st, [f.program], f.post, where))
@@ -766,9 +769,10 @@ class _Refuter(_Prover):
                 st = st.assume(st.of(p.domain))          # the run of duration 0
             elif isinstance(p, (Choice, Loop)):
                 options = (list(p.branches) if isinstance(p, Choice)
-                           else [Seq(()), p.body])        # 0 or 1 iteration
+                           else [Seq((p.body,) * k) for k in range(self.unroll + 1)])
                 for i, b in enumerate(options):
-                    r = yield from self.runs(st, [b] + stack, goal, where.sub(f"run{i + 1}"))
+                    step = f"run{i + 1}" if isinstance(p, Choice) else f"repeat{i}"
+                    r = yield from self.runs(st, [b] + stack, goal, where.sub(step))
                     if r is not None:
                         return r
                 return None

@@ -105,6 +105,29 @@ def test_loop_induction_with_an_assignment_and_a_wrong_invariant():
     assert not proved(down) and refuted(down) is not None
 
 
+def test_the_deeper_refutation_repeats_loops_up_to_unroll_times():
+    from stationkeep_cli.prove.programs import UNROLL
+
+    def deep(problem):
+        return drive_program(refutation_plan(problem, name="t", runs=True), InProcessZ3())
+
+    def counting(bound):   # x = 0 -> [{x := x + 1 ++ ?x >= 1}*] x <= bound
+        body = Choice((Assign(x, x + 1), Check(x >= 1)))
+        return imp(sympy.Eq(x, 0), Box(Loop(body, ()), x <= bound))
+
+    # false after 6 repetitions: the shallow search (at most once) misses it, the deeper finds
+    # the run with the body repeated exactly 6 times, from the real initial state x = 0
+    assert refuted(counting(5)) is None
+    r = deep(counting(5))
+    assert r is not None and {str(k): v for k, v in r.result.counterexample.items()} == {"x": 0}
+    assert r.where.startswith("repeat6.") and r.where.count("run1") == 6
+    # a true loop claim is not refuted; the claim with the bound UNROLL is false only after
+    # UNROLL + 1 repetitions, beyond the search: not refuted, and not proved either
+    assert deep(imp(sympy.Eq(x, 0), Box(Loop(Assign(x, x - 1), ()), x <= 0))) is None
+    assert deep(counting(UNROLL)) is None
+    assert not proved(counting(UNROLL))
+
+
 def test_odes_by_invariant_and_by_solution():
     # x >= 0 -> [x := x + 1][{x' = 2}] x >= 1  (Assignment 4): solution or the goal as invariant
     ode = imp(x >= 0, Box(Assign(x, x + 1), Box(Evolve(((x, sympy.Integer(2)),)), x >= 1)))
