@@ -583,7 +583,7 @@ class _Planner:
             return Outcome(verdict="false", backend=self._backend_text(),
                            reason=(f"from this state (precondition"
                                    f"{', guards' if imp.loop and m.guards else ''} and domain "
-                                   f"hold) the flow of {m.name} violates the postcondition "
+                                   f"hold) the flow of mode {m.name} violates the postcondition "
                                    f"for every duration in some (0, delta), staying in the "
                                    f"domain: a real counterexample run"),
                            counterexample=self.cex_text(r.counterexample),
