@@ -15,9 +15,17 @@ the check-kyx premises of benchmarks-basic and benchmarks-nonlinear2 at 10 s, tr
 ball/sphere families up to 5 variables and degree 24), the decided ones 1.3x faster in all (z3's
 check alone 1.6-2x: the tactic skips the QF_NRA strategy's extra preprocessing).  The fall-back
 keeps the answers that QF_NRA finds after nlsat gives up or has used its share.
+
+Before both, a short first attempt (the first strategy for at most ``QUICK_S``) in a context
+reused by the thread's decisions (``shared_context``): a fresh context costs about 2.3 ms, three
+times what most decisions take in a reused one (about 175 decisions in check-kyx's basic and
+essential benchmarks, 0.4 s).  What it does not answer is decided from the start in a fresh
+context, as before.
 """
 from __future__ import annotations
 
+import os
+import threading
 import time
 
 import sympy
@@ -28,7 +36,7 @@ from ..obligation import Obligation
 from .base import Backend, Raw
 
 __all__ = ["Z3Backend", "to_z3", "value", "version", "decision_context", "STRATEGIES",
-           "NLSAT_FIRST_S"]
+           "NLSAT_FIRST_S", "shared_context", "QUICK_S"]
 
 try:  # a backend whose library is missing is simply unavailable
     import z3
@@ -214,13 +222,12 @@ class Z3Backend(Backend):
 
     def decide(self, ob: Obligation, timeout_s: float = 30.0) -> Raw:
         deadline = time.monotonic() + timeout_s
+        quick = _quick_attempt(ob, min(timeout_s, QUICK_S))
+        if quick is not None:
+            return quick
         ctx = decision_context()
         table: dict = {}
-        facts: list = []
-        goal = to_z3(ob.closed_formula, ctx, table, facts)     # Unsupported: UNKNOWN
-        if facts:
-            goal = z3.Implies(z3.And(facts), goal)
-        negation = z3.Not(goal)
+        negation = _negated_goal(ob, ctx, table)
         gave_up: list = []          # "strategy: z3's reason" of each unknown answer
         for name, make, most_s in STRATEGIES:
             left = deadline - time.monotonic()
@@ -239,6 +246,66 @@ class Z3Backend(Backend):
                            _counterexample(solver.model(), table))
             gave_up.append(f"{name}: {solver.reason_unknown()}")
         return Raw("unknown", f"z3: {'; '.join(gave_up)}")
+
+
+QUICK_S = 0.05        # the first attempt's share, in the thread's shared context
+SHARED_USES = 500     # decisions in one shared context before it is replaced
+
+
+def _negated_goal(ob: Obligation, ctx, table: dict):
+    """The negation of the obligation's closed formula in ``ctx`` (algebraic constants'
+    defining facts assumed); Unsupported when z3 has no term for a part of it."""
+    facts: list = []
+    goal = to_z3(ob.closed_formula, ctx, table, facts)
+    if facts:
+        goal = z3.Implies(z3.And(facts), goal)
+    return z3.Not(goal)
+
+
+_SHARED = threading.local()     # (process id, context, decisions made in it)
+_INHERITED: list = []           # contexts of a parent process (fork), never freed here
+
+
+def shared_context():
+    """This thread's reused z3 context (a new one in a forked child, and after
+    ``SHARED_USES`` decisions).  Creating a context costs about 2.3 ms, more than most
+    decisions (0.5-1 ms in a reused one): the first, short attempt of every decision runs
+    here.  A parent's context is kept, never freed, in a child (its memory may be in use by
+    another thread of the parent at the fork)."""
+    pid = os.getpid()
+    held = getattr(_SHARED, "held", None)
+    if held is not None and held[0] != pid:
+        _INHERITED.append(held)
+        held = None
+    if held is None or held[2] >= SHARED_USES:
+        held = _SHARED.held = [pid, z3.Context(), 0]
+    held[2] += 1
+    return held[1]
+
+
+def _quick_attempt(ob: Obligation, budget: float) -> Raw | None:
+    """The first strategy for at most ``budget`` seconds in the shared context: its answer
+    when it is sat or unsat, else None (the decision then starts again in a fresh context,
+    ``decision_context``: a reused context's history can make nlsat slow where a fresh one
+    is fast, so no answer is left unknown because of it, only ``budget`` seconds spent).
+    Sound either way: unsat is unsat in any context, and a model is re-checked exactly by
+    ``Backend.check``."""
+    if budget < _LEAST_S:
+        return None
+    ctx = shared_context()
+    table: dict = {}
+    negation = _negated_goal(ob, ctx, table)
+    name, make, _ = STRATEGIES[0]
+    solver = make(ctx)
+    solver.set("timeout", max(1, int(budget * 1000)))
+    solver.add(negation)
+    answer = solver.check()
+    if answer == z3.unsat:
+        return Raw("proved", f"negation unsatisfiable ({name})")
+    if answer == z3.sat:
+        return Raw("counterexample", f"counterexample (z3 model, {name})",
+                   _counterexample(solver.model(), table))
+    return None
 
 
 def _counterexample(model, table: dict) -> dict:

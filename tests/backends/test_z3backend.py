@@ -67,3 +67,35 @@ def test_the_fall_back_gets_the_rest_of_the_time(monkeypatch):
     assert r.verdict in (Verdict.PROVED, Verdict.UNKNOWN)   # true: never refuted
     if r.verdict is Verdict.UNKNOWN:
         assert r.reason == "z3: nlsat: timeout; QF_NRA: timeout"
+
+
+def test_the_quick_attempt_reuses_one_context_per_thread():
+    import threading
+    first, second = z3backend.shared_context(), z3backend.shared_context()
+    assert first is second
+    other = []
+    t = threading.Thread(target=lambda: other.append(z3backend.shared_context()))
+    t.start()
+    t.join()
+    assert other[0] is not first                # z3 contexts are not shared between threads
+
+
+def test_what_the_quick_attempt_leaves_is_decided_afresh(monkeypatch):
+    """The quick attempt gives up (``fail``): the decision starts again in a fresh context
+    with the strategies, and both answers stay right."""
+    calls = []
+
+    def quick(ob, budget):
+        calls.append(ob.id)
+        return None
+    monkeypatch.setattr(z3backend, "_quick_attempt", quick)
+    proved, refuted = Z3.check(TRUE, 10.0), Z3.check(FALSE, 10.0)
+    assert calls == ["z3/true", "z3/false"]
+    assert proved.verdict is Verdict.PROVED and refuted.verdict is Verdict.REFUTED
+    assert sympy.simplify(refuted.counterexample["x"] + sympy.sqrt(2)) == 0
+
+
+def test_a_hard_claim_is_not_refuted_by_the_quick_attempt():
+    r = z3backend._quick_attempt(HARD, 0.05)
+    assert r is None or r.kind == "proved"
+    assert Z3.check(HARD, 0.2).verdict in (Verdict.PROVED, Verdict.UNKNOWN)
