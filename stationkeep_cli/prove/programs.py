@@ -579,7 +579,8 @@ class _Prover:
             others = set().union(*[sympy.sympify(f, strict=True).free_symbols for _, f in node.field]) - set(xs)
             gens = tuple(xs) + tuple(sorted(others, key=lambda s: s.name))
             try:
-                sol = closed_form(dict(node.field), gens, t=t, deadline=time.monotonic() + 2)
+                sol = closed_form(dict(node.field), gens, t=t, deadline=time.monotonic() + 2,
+                                  polynomial=True)
             except Exception:  # noqa: BLE001 - sympy may fail on odd fields: no closed form
                 sol = None
             if sol is not None and not all(sympy.expand(sol[x]).is_polynomial(t, *gens)

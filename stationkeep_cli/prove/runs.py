@@ -88,10 +88,12 @@ def _full_field(field: Mapping, gens: Sequence) -> dict:
     return {x: sympy.sympify(field.get(x, 0), strict=True) for x in gens}
 
 
-def closed_form(field: Mapping, gens: Sequence, *, t=TIME, deadline: float | None = None
-                ) -> dict | None:
+def closed_form(field: Mapping, gens: Sequence, *, t=TIME, deadline: float | None = None,
+                polynomial: bool = False) -> dict | None:
     """The exact solution ``{x: x(t)}`` (in ``t`` and the generators as initial values) of
-    ``x' = field`` (symbols of ``gens`` without an entry are constant), or None."""
+    ``x' = field`` (symbols of ``gens`` without an entry are constant), or None.  With
+    ``polynomial``, only a solution polynomial in ``t`` is looked for (a linear field's only
+    when its matrix is nilpotent: no matrix exponential otherwise)."""
     gens = tuple(gens)
     f = _full_field(field, gens)
     try:
@@ -105,7 +107,7 @@ def closed_form(field: Mapping, gens: Sequence, *, t=TIME, deadline: float | Non
         return sol
     if deadline is not None and time.monotonic() > deadline:
         return None
-    return _linear(polys, gens, t)
+    return _linear(polys, gens, t, polynomial)
 
 
 def _triangular(f: dict, gens: tuple) -> bool:
@@ -155,7 +157,7 @@ def _picard(f: dict, gens: tuple, t, deadline) -> dict | None:
     return None
 
 
-def _linear(polys: dict, gens: tuple, t) -> dict | None:
+def _linear(polys: dict, gens: tuple, t, polynomial: bool = False) -> dict | None:
     moving = [x for x in gens if not polys[x].is_zero]
     if not moving:
         return {x: x for x in gens}
@@ -176,19 +178,21 @@ def _linear(polys: dict, gens: tuple, t) -> dict | None:
             continue
         for j, y in enumerate(basis):
             A[i, j] = polys[x].coeff_monomial(1 if y is one else y)
+    if polynomial and not (A ** n).is_zero_matrix:
+        return None        # exp(A t) is polynomial in t exactly when A is nilpotent
     tp = sympy.Dummy("tp", positive=True)
     try:
         M = (A * tp).exp()
-        M = M.applyfunc(lambda e: sympy.simplify(sympy.expand_complex(e)))
+        M = M.applyfunc(_real_form)
     except Exception:  # noqa: BLE001 - sympy gives up in many ways: then there is no form
         return None
     if any(e.has(sympy.I) or e.has(sympy.CRootOf) or e.has(sympy.RootSum) for e in M):
         return None
     # re-verify: M' = A M and M(0) = I, exactly (simplify to 0)
     try:
-        if any(sympy.simplify(e) != 0 for e in (M.diff(tp) - A * M)):
+        if any(not _is_zero(e) for e in (M.diff(tp) - A * M)):
             return None
-        if any(sympy.simplify(e) != 0 for e in (M.subs(tp, 0) - sympy.eye(n))):
+        if any(not _is_zero(e) for e in (M.subs(tp, 0) - sympy.eye(n))):
             return None
     except Exception:  # noqa: BLE001
         return None
@@ -199,6 +203,23 @@ def _linear(polys: dict, gens: tuple, t) -> dict | None:
         if x is not one:
             sol[x] = X[i].xreplace({tp: t})
     return sol
+
+
+def _real_form(e):
+    """An entry of the matrix exponential without the imaginary unit where sympy can: as
+    ``expand_complex`` leaves it when that has only rational numbers and no ``I``
+    (``exp(-t)``, ``exp(t)/2 + exp(-t)/2``: sympy's ``simplify`` cost 0.15 s on ``exp(-t)``,
+    its first call importing sympy.physics), else simplified."""
+    e = sympy.expand_complex(e)
+    if not e.has(sympy.I) and all(a.is_Rational for a in e.atoms(sympy.Number)) and \
+            not any(p.exp.is_Number and not p.exp.is_Integer for p in e.atoms(sympy.Pow)):
+        return e
+    return sympy.simplify(e)
+
+
+def _is_zero(e) -> bool:
+    """``e`` is 0: when its expansion is 0 (then it is), else as sympy's ``simplify`` says."""
+    return sympy.expand(e) == 0 or sympy.simplify(e) == 0
 
 
 def _is_polynomial_form(sol: dict, t) -> bool:

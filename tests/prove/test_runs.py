@@ -43,6 +43,22 @@ def test_closed_form_of_a_linear_system_is_exact():
     assert sol[x].has(sympy.cos) and not sol[x].has(sympy.I)
 
 
+def test_closed_forms_with_real_exponentials_are_exact():
+    for f in ({x: -x}, {x: y, y: x}, {x: y, y: -2 * x - 3 * y}, {x: 2 * x + 1}):
+        sol = closed_form(f, (x, y))
+        _solves(sol, f, (x, y))
+        assert sol[x].has(sympy.exp) and not sol[x].has(sympy.I)
+
+
+def test_a_polynomial_closed_form_only_when_one_exists():
+    assert closed_form({x: -x}, (x,), polynomial=True) is None
+    assert closed_form({x: -y, y: x}, (x, y), polynomial=True) is None
+    f = {x: x - y, y: x - y}            # a cycle, but nilpotent: (A t)^2 = 0
+    sol = closed_form(f, (x, y), polynomial=True)
+    _solves(sol, f, (x, y))
+    assert sympy.expand(sol[x] - (x + (x - y) * TIME)) == 0
+
+
 def test_no_closed_form_for_nonlinear_non_nilpotent_fields():
     assert closed_form({x: x ** 2}, (x,)) is None
     assert closed_form({x: x * y, y: sympy.Integer(1)}, (x, y)) is None
