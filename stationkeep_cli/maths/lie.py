@@ -8,9 +8,29 @@ import sympy
 __all__ = ["lie_derivative", "higher_lie_derivatives", "unevaluated_lattice"]
 
 
+_DERIVED: dict = {}        # (expr, field items) -> its Lie derivative, in this process
+DERIVED_MAX = 4096
+
+
 def lie_derivative(expr: sympy.Expr, field: Mapping[sympy.Symbol, sympy.Expr]) -> sympy.Expr:
-    """<grad expr, f>, expanded.  Symbols without an entry in ``field`` are constants."""
-    return sympy.expand(sum((sympy.diff(expr, x) * fx for x, fx in field.items()), sympy.Integer(0)))
+    """<grad expr, f>, expanded.  Symbols without an entry in ``field`` are constants.
+
+    Kept per process (sympy terms are immutable): an invariance search asks for the same
+    derivative for dI, dbx and the barrier and again in each pass and each time limit (about
+    two thirds of the calls in check-kyx's basic and essential benchmarks)."""
+    try:
+        key = (expr, tuple(field.items()))
+        out = _DERIVED.get(key)
+    except TypeError:                  # an unhashable field value: not kept
+        key = out = None
+    if out is None:
+        out = sympy.expand(sum((sympy.diff(expr, x) * fx for x, fx in field.items()),
+                               sympy.Integer(0)))
+        if key is not None:
+            if len(_DERIVED) >= DERIVED_MAX:
+                _DERIVED.clear()
+            _DERIVED[key] = out
+    return out
 
 
 def higher_lie_derivatives(expr: sympy.Expr, field: Mapping[sympy.Symbol, sympy.Expr], n: int) -> list:
