@@ -10,6 +10,7 @@ from __future__ import annotations
 import enum
 import time
 from dataclasses import dataclass, field
+from fractions import Fraction
 from typing import Mapping
 
 import sympy
@@ -153,9 +154,17 @@ def falsifies(ob: Obligation, values: Mapping[str, sympy.Expr],
             return None
         subs[sym] = values[sym.name]
     sign = _sign_at(subs)
+    rational = _rational_point(subs)
 
     def atom(rel):
-        s = sign(rel.lhs - rel.rhs)
+        s = None
+        if rational is not None:
+            try:
+                s = _sign(_value(rel.lhs, rational) - _value(rel.rhs, rational))
+            except (_NotRational, ZeroDivisionError):
+                s = None
+        if s is None:
+            s = sign(rel.lhs - rel.rhs)
         return {"==": s == 0, "!=": s != 0, "<": s < 0, "<=": s <= 0, ">": s > 0,
                 ">=": s >= 0}[rel.rel_op]
 
@@ -164,6 +173,47 @@ def falsifies(ob: Obligation, values: Mapping[str, sympy.Expr],
     except (Undecided, ValueError):
         return None
     return value is False
+
+
+class _NotRational(Exception):
+    pass
+
+
+def _rational_point(subs: dict) -> dict | None:
+    """The point as Python fractions when every value is rational, else None."""
+    out = {}
+    for sym, v in subs.items():
+        if not v.is_Rational:
+            return None
+        out[sym] = Fraction(int(v.p), int(v.q))
+    return out
+
+
+def _value(e, point: dict) -> Fraction:
+    """The exact value of a polynomial term at a rational point, in Python fractions (a tenth
+    of the time of sympy's substitution and expansion, which built every intermediate term);
+    _NotRational for anything else (a function, an irrational number, a fractional power)."""
+    if e.is_Symbol:
+        v = point.get(e)
+        if v is None:
+            raise _NotRational
+        return v
+    if e.is_Rational:
+        return Fraction(int(e.p), int(e.q))
+    if e.is_Add:
+        return sum((_value(a, point) for a in e.args), Fraction(0))
+    if e.is_Mul:
+        out = Fraction(1)
+        for a in e.args:
+            out *= _value(a, point)
+        return out
+    if e.is_Pow and e.exp.is_Integer:
+        return _value(e.base, point) ** int(e.exp)
+    raise _NotRational
+
+
+def _sign(v: Fraction) -> int:
+    return (v > 0) - (v < 0)
 
 
 def _sign_at(subs: dict):

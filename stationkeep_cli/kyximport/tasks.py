@@ -253,7 +253,7 @@ def _seed_states(ode, inv) -> list:
     """Two states tried on a search's premises before any has failed: every symbol 0, every
     symbol 1 (with ``VARIANTS`` for the unconstrained ones, they refute about 40% of the first
     dW premises, which otherwise each cost a solver call)."""
-    syms = sympy.And(inv, ode.domain, ode.context).free_symbols | set(ode.field)
+    syms = inv.free_symbols | ode.domain.free_symbols | ode.context.free_symbols | set(ode.field)
     return [{s.name: sympy.Integer(k) for s in syms} for k in (0, 1)]
 
 

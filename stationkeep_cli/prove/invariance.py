@@ -213,11 +213,11 @@ class _Search:
         self.domains: dict = {}            # the cuts proved (in order) -> domain_before
         self.memo: dict = {}               # (rule, conjunct) -> what it derives (derived)
         self.gens = tuple(ode.gens) or tuple(sorted(
-            sympy.And(inv, ode.domain, ode.context).free_symbols
+            inv.free_symbols | ode.domain.free_symbols | ode.context.free_symbols
             | set(ode.field) | set().union(*[sympy.sympify(v, strict=True).free_symbols
                                              for v in ode.field.values()]),
             key=lambda s: s.name))
-        self.too_big = degree_bound(sympy.And(inv, ode.domain)) > MAX_DEGREE
+        self.too_big = max(degree_bound(inv), degree_bound(ode.domain)) > MAX_DEGREE
         # a huge polynomial is not normalised (expanding it costs more than any time limit):
         # only dW is tried, its premise decided under the decider's deadline
         self.parts = [inv] if self.too_big else (conjuncts(inv) or [sympy.true])

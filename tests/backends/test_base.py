@@ -23,6 +23,23 @@ def test_rational_states():
     assert falsifies(ob, {"x": sympy.Integer(1)}) is None          # y has no value
 
 
+def test_rational_states_of_polynomials_with_powers_and_rational_coefficients():
+    f = sympy.Implies(x ** 2 <= 2 * y, sympy.Rational(1, 3) * (x - y) ** 3 + x * y >= -1)
+    ob = _ob(f)
+    assert falsifies(ob, {"x": sympy.Integer(0), "y": sympy.Integer(1)}) is False    # -1/3 >= -1
+    assert falsifies(ob, {"x": sympy.Integer(1), "y": sympy.Integer(4)}) is True     # -5 >= -1
+    assert falsifies(ob, {"x": sympy.Integer(-3), "y": sympy.Integer(4)}) is False   # x^2 > 2y
+    edge = _ob(sympy.Implies(x ** 2 <= 2 * y, sympy.Rational(1, 3) * (x - y) ** 3 + x * y > -5))
+    assert falsifies(edge, {"x": sympy.Integer(1), "y": sympy.Integer(4)}) is True   # -5 > -5
+    assert falsifies(edge, {"x": sympy.Integer(2), "y": sympy.Integer(5)}) is False  # -9+10 = 1
+
+
+def test_a_division_by_zero_at_the_state_is_not_a_refutation():
+    ob = _ob(sympy.Implies(x >= 0, 1 / x > 0))
+    assert falsifies(ob, {"x": sympy.Integer(2)}) is False
+    assert falsifies(ob, {"x": sympy.Integer(0)}) is not True
+
+
 def test_one_irrational_value_shared_by_several_symbols():
     r2 = sympy.sqrt(2)
     ob = _ob(sympy.Implies(sympy.Eq(s ** 2, 2), s * t < 2))
