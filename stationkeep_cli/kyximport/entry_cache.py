@@ -13,7 +13,7 @@ the deciders' versions, so any change to skverify is a new key):
   another entry's Problem, and an edit of that Problem kept its old key and verdict); any
   edit anywhere is a new text key for every entry, which the problem key then finds.
 * the **problem key**: the converted problem (``Imported`` / ``BoxProblem``: precondition,
-  modes, postcondition, candidates, names; ``srepr`` of every sympy object) without the entry's
+  modes, postcondition, candidates, names; every sympy object as ``srepr`` determines it) without the entry's
   name and position.  The same problem written twice (as in ``benchmarks-basic.kyx`` and
   ``benchmarks-essential.kyx``, whose tactics differ) is decided once.
 
@@ -57,28 +57,57 @@ def text_keys(text: str, salt: str) -> list[str]:
     return [_digest("text", salt, whole, str(i), ch.name or "") for i, ch in enumerate(chunks)]
 
 
-def _canonical(x) -> str:
-    """A text that determines ``x``: sympy objects by ``srepr``, dataclasses by their fields."""
+def _sympy_text(e, memo: dict) -> str:
+    """A text that determines the sympy object ``e``, as ``srepr`` does: a compound by its
+    class and arguments (sympy rebuilds every object from them), a symbol by its name and
+    assumptions, an integer or rational by its digits, any other atom by ``srepr``.  A
+    third of srepr's time (its printer dispatch), shared subterms printed once."""
+    t = type(e)
+    out = memo.get((t, e))
+    if out is not None:
+        return out
     import sympy
+    if t is sympy.Symbol:
+        out = f"Symbol({e.name!r},{sorted(e.assumptions0.items())!r})"
+    elif t is sympy.Integer or isinstance(e, sympy.Integer):
+        out = f"Integer({e.p})"
+    elif isinstance(e, sympy.Rational):
+        out = f"Rational({e.p},{e.q})"
+    elif not e.args:
+        out = sympy.srepr(e)
+    else:
+        out = f"{t.__name__}({','.join(_sympy_text(a, memo) for a in e.args)})"
+    memo[(t, e)] = out
+    return out
+
+
+def _canonical(x, memo: dict | None = None) -> str:
+    """A text that determines ``x``: sympy objects by ``_sympy_text``, dataclasses by their
+    fields."""
+    import sympy
+    if memo is None:
+        memo = {}
     if isinstance(x, sympy.Basic):
-        return sympy.srepr(x)
+        return _sympy_text(x, memo)
     if dataclasses.is_dataclass(x) and not isinstance(x, type):
-        inner = ",".join(f"{f.name}={_canonical(getattr(x, f.name))}"
+        inner = ",".join(f"{f.name}={_canonical(getattr(x, f.name), memo)}"
                          for f in dataclasses.fields(x))
         return f"{type(x).__name__}({inner})"
     if isinstance(x, dict):
-        return "{" + ",".join(f"{_canonical(k)}:{_canonical(v)}" for k, v in x.items()) + "}"
+        return "{" + ",".join(f"{_canonical(k, memo)}:{_canonical(v, memo)}"
+                              for k, v in x.items()) + "}"
     if isinstance(x, (list, tuple)):
-        return "[" + ",".join(_canonical(v) for v in x) + "]"
+        return "[" + ",".join(_canonical(v, memo) for v in x) + "]"
     if isinstance(x, (set, frozenset)):
-        return "{" + ",".join(sorted(_canonical(v) for v in x)) + "}"
+        return "{" + ",".join(sorted(_canonical(v, memo) for v in x)) + "}"
     return f"{type(x).__name__}:{x!r}"
 
 
 def problem_key(item, salt: str) -> str:
     """The key of an ``Imported``/``BoxProblem`` by its content, not its name or position."""
-    fields = [f"{f.name}={_canonical(getattr(item, f.name))}" for f in dataclasses.fields(item)
-              if f.name not in _NOT_PROBLEM]
+    memo: dict = {}
+    fields = [f"{f.name}={_canonical(getattr(item, f.name), memo)}"
+              for f in dataclasses.fields(item) if f.name not in _NOT_PROBLEM]
     return _digest("problem", salt, type(item).__name__, *fields)
 
 

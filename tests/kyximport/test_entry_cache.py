@@ -142,3 +142,24 @@ def test_an_edited_problem_is_decided_again_even_where_the_splitter_misreads(tmp
     second = _run(tmp_path, edited, EntryCache(tmp_path / "c", "salt"))
     assert second["b"].verdict == "false"
     assert second["a"].verdict == "proved"       # the same problem: found by its problem key
+
+
+def test_problem_keys_tell_apart_what_srepr_tells_apart():
+    """The key's text of sympy objects: numbers by their digits, symbols by name and
+    assumptions, compounds by class and arguments."""
+    import dataclasses
+
+    import sympy
+
+    @dataclasses.dataclass
+    class Item:
+        entry: str
+        formula: object
+
+    x, xr = sympy.Symbol("x"), sympy.Symbol("x", real=True)
+    variants = [x > sympy.Rational(1, 2), xr > sympy.Rational(1, 2), xr > sympy.Rational(1, 3),
+                xr >= sympy.Rational(1, 2), sympy.Implies(xr > 0, xr ** 2 > 0),
+                sympy.Implies(xr > 0, xr ** 3 > 0), sympy.Implies(xr ** 2 > 0, xr > 0)]
+    keys = [problem_key(Item("e", f), "salt") for f in variants]
+    assert len(set(keys)) == len(variants)
+    assert problem_key(Item("other name", variants[4]), "salt") == keys[4]
