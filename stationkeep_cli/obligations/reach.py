@@ -79,7 +79,7 @@ from ..obligation import Obligation, Provenance
 from .flows import mode_flow
 
 __all__ = ["RULE", "Lemma", "ChainStep", "Reachability", "parse_reachability",
-           "obligations_built", "obligations_so_far", "stop_searches",
+           "obligations_built", "obligations_so_far", "stop_searches", "kept_build", "keep_build",
            "reachability_obligations", "reachability_theorems", "lemma_summaries", "RULE_TEXT"]
 
 RULE = "SP-exit"
@@ -1091,6 +1091,21 @@ def obligations_built(model: HybridModel) -> bool:
     """Are the model's reachability obligations built already (listing them is then cheap)?"""
     hit = _OBLIGATIONS.get(id(model))
     return hit is not None and hit[0]() is model
+
+
+def kept_build(model: HybridModel):
+    """(obligations, summaries) of the model's finished build in this process, else None."""
+    hit, sums = _OBLIGATIONS.get(id(model)), _SUMMARIES.get(id(model))
+    if hit is None or sums is None or hit[0]() is not model or sums[0]() is not model:
+        return None
+    return list(hit[1]), sums[1]
+
+
+def keep_build(model: HybridModel, obligations: list, summaries: dict) -> None:
+    """Adopt a build of the model made elsewhere (``kept_build`` in a child process, its
+    answer sent back: prove/reach_build.py) as if made here."""
+    _SUMMARIES[id(model)] = (weakref.ref(model), summaries)
+    _OBLIGATIONS[id(model)] = (weakref.ref(model), tuple(obligations))
 
 
 def lemma_summaries(model: HybridModel) -> dict:

@@ -10,6 +10,16 @@ obligations are the same; the decider's workers are forked before it starts
 (``Decider.start``, called by ``plans.drive``), and a run that ends before it (Ctrl-C, an
 error; ``drive`` closes the plan) kills its Darboux children (``ReachBuild.stop``, from
 ``spec_claims.model_plan``).
+
+Where the system can fork, the build runs in a forked child process instead (``ReachChild``):
+the same call on the same model, in a process of its own, so that it does not share the
+interpreter lock with the plans of the other claims and the handling of their results (a
+thread left the main process about 1.8 s of CPU on one core).  It sends each obligation as it
+is made, then the build's order, theorems and lemma summaries (``backends/wire``: rebuilt as
+sent, ``==`` and the same ``srepr``); the main process adopts them as its own build
+(``reach.keep_build``).  The child is contained (``backends/procs``: its own process group, a
+subreaper, its Darboux children in its tree) and killed with them on any early end; when it
+fails (a spec error, a crash) the build runs again here, for the same answer or error.
 """
 from __future__ import annotations
 
@@ -18,7 +28,7 @@ from typing import Generator
 from ..errors import Unsupported
 from ..spec.model import HybridModel
 
-__all__ = ["built_reach", "ReachBuild", "background_build", "reach_plan"]
+__all__ = ["built_reach", "ReachBuild", "ReachChild", "background_build", "reach_plan"]
 
 _REACH: dict = {}      # id(model) -> (weak reference to the model, (obligations, theorems))
 
@@ -75,21 +85,230 @@ class ReachBuild:
             raise self.error
         return built_reach(self.model)
 
+    def made(self) -> list:
+        """The obligations made so far (final as made; take new ones by identity)."""
+        from ..obligations.reach import obligations_so_far
+        return obligations_so_far(self.model)
 
-def background_build(model: HybridModel, only: tuple) -> ReachBuild | None:
-    """A thread building the reachability obligations, when the whole spec is checked and they
-    are not built yet (with ``--only`` they are built first, to select the claims)."""
+
+_FRAME = 8        # bytes of a frame's length, before the frame (backends/wire's bytes)
+
+
+class ReachChild:
+    """The build of ``ReachBuild`` in a forked contained child process: ``done``, ``made``,
+    ``result`` and ``stop`` as there.  The child streams ("made", [obligations]) frames as the
+    build makes them, then ("done", order, theorems, why_not, summaries) or ("error",)."""
+
+    def __init__(self, model: HybridModel):
+        import os
+
+        from ..backends import procs
+        self.model = model
+        self.received: list = []     # the obligations sent so far, in the order sent
+        self.final = None
+        self._buf = bytearray()
+        self._eof = False
+        r, w = os.pipe()
+        try:
+            pid = procs.fork()
+        except KeyboardInterrupt:
+            os.close(r)
+            os.close(w)
+            raise
+        if pid == 0:  # pragma: no cover - runs in the child
+            os.close(r)
+            _child_build(model, w)
+        os.close(w)
+        try:
+            os.setpgid(pid, pid)
+        except OSError:
+            pass
+        self.pid, self.fd, self._alive = pid, r, True
+
+    def done(self, timeout: float) -> bool:
+        self._read(timeout)
+        return self.final is not None or self._eof
+
+    def made(self) -> list:
+        return list(self.received)
+
+    def _read(self, timeout: float) -> None:
+        """Read what the child sends within ``timeout`` seconds (at once when 0)."""
+        import os
+        import select
+        import time
+        deadline = time.monotonic() + timeout
+        while self.final is None and not self._eof:
+            left = max(0.0, deadline - time.monotonic())
+            if not select.select([self.fd], [], [], left)[0]:
+                return
+            data = os.read(self.fd, 1 << 20)
+            if not data:
+                self._eof = True
+                return
+            self._buf += data
+            self._frames()
+
+    def _frames(self) -> None:
+        from ..backends import wire
+        while len(self._buf) >= _FRAME:
+            n = int.from_bytes(self._buf[:_FRAME], "little")
+            if len(self._buf) < _FRAME + n:
+                return
+            frame = wire.loads(bytes(self._buf[_FRAME:_FRAME + n]))
+            del self._buf[:_FRAME + n]
+            if frame[0] == "made":
+                self.received.extend(frame[1])
+            else:
+                self.final = frame
+
+    def result(self):
+        import weakref
+
+        from ..obligations.reach import keep_build
+        while not self.done(1.0):
+            pass
+        self._end()
+        if self.final is None or self.final[0] != "done":
+            return built_reach(self.model)       # here: the same answer, or the same error
+        _, order, theorems, why_not, summaries = self.final
+        obligations = [self.received[i] for i in order]
+        if why_not is None:
+            keep_build(self.model, obligations, summaries)
+        _REACH[id(self.model)] = (weakref.ref(self.model), (obligations, theorems, why_not))
+        return built_reach(self.model)
+
+    def _end(self) -> None:
+        """After the answer the child kills its descendants, closes the pipe and exits: wait
+        for that (at most a second), then reap it; else kill its tree."""
+        import os
+        import time
+        deadline = time.monotonic() + 1.0
+        while not self._eof and time.monotonic() < deadline:
+            if _readable(self.fd, 0.01):
+                self._eof = not os.read(self.fd, 1 << 16)   # nothing comes after the answer
+        if not self._eof:
+            self.stop()
+            return
+        self._alive = False
+        os.close(self.fd)
+        try:
+            os.waitpid(self.pid, 0)
+        except ChildProcessError:
+            pass
+
+    def stop(self) -> None:
+        """End the child and its tree (its Darboux children); idempotent.  SIGTERM first: the
+        child kills and reaps its children, then exits (killed from here, they would be left
+        as zombies for init to collect); its whole tree is killed if it has not exited within
+        0.2 s."""
+        import os
+        import signal
+        import time
+
+        from ..backends import procs
+        if not self._alive:
+            return
+        self._alive = False
+        try:
+            os.kill(self.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+        deadline = time.monotonic() + 0.2
+        while os.waitpid(self.pid, os.WNOHANG)[0] == 0:
+            if time.monotonic() > deadline:
+                procs.kill_tree(self.pid)
+                os.waitpid(self.pid, 0)
+                break
+            time.sleep(0.002)
+        os.close(self.fd)
+
+
+def _readable(fd: int, timeout: float) -> bool:
+    import select
+    return bool(select.select([fd], [], [], timeout)[0])
+
+
+def _child_build(model: HybridModel, fd: int) -> None:  # pragma: no cover - runs in the child
+    """The child's work: the build in a thread here (``ReachBuild``), its obligations sent as
+    they are made (polled every 5 ms), then the answer; never returns."""
+    import os
+    import signal
+
+    from ..backends import procs
+    from ..obligations.reach import kept_build
+    try:
+        try:
+            os.setpgid(0, 0)
+        except OSError:
+            pass
+        procs.become_subreaper()
+        signal.signal(signal.SIGTERM, _ended)     # ReachChild.stop
+        build = ReachBuild(model)
+        sent: dict = {}                  # id(obligation) -> its place in the stream
+        while not build.done(0.005):
+            _send_new(fd, build.made(), sent)
+        try:
+            obligations, theorems, why_not = build.result()
+        except BaseException:  # noqa: BLE001 - the parent builds again, for the same error
+            _send(fd, ("error",))
+        else:
+            _send_new(fd, obligations, sent)
+            kept = kept_build(model) if why_not is None else None
+            _send(fd, ("done", [sent[id(o)] for o in obligations], theorems, why_not,
+                       kept[1] if kept else {}))
+        procs.kill_descendants()         # before the end of the pipe: EOF means all done
+    finally:
+        os._exit(0)
+
+
+def _ended(signum, frame) -> None:  # pragma: no cover - runs in the child
+    import os
+
+    from ..backends import procs
+    procs.kill_tree(os.getpid(), include_root=False)
+    while True:                        # each was sent SIGKILL: collect them as they die
+        try:
+            os.waitpid(-1, 0)
+        except (ChildProcessError, InterruptedError):
+            break
+    os._exit(0)
+
+
+def _send_new(fd: int, obligations: list, sent: dict) -> None:
+    new = [o for o in obligations if id(o) not in sent]
+    if new:
+        for o in new:
+            sent[id(o)] = len(sent)
+        _send(fd, ("made", new))
+
+
+def _send(fd: int, frame) -> None:  # pragma: no cover - runs in the child
+    import os
+
+    from ..backends import wire
+    data = wire.dumps(frame)
+    view = memoryview(len(data).to_bytes(_FRAME, "little") + data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
+def background_build(model: HybridModel, only: tuple) -> ReachChild | ReachBuild | None:
+    """A child process (where the system forks; else a thread) building the reachability
+    obligations, when the whole spec is checked and they are not built yet (with ``--only``
+    they are built first, to select the claims)."""
     hit = _REACH.get(id(model))
     if only or "reachability" not in (model.spec.data or {}) or (
             hit is not None and hit[0]() is model):
         return None
-    return ReachBuild(model)
+    import os
+    return ReachChild(model) if hasattr(os, "fork") else ReachBuild(model)
 
 
-def reach_plan(model: HybridModel, wanted: set, build: ReachBuild | None) -> Generator:
+def reach_plan(model: HybridModel, wanted: set, build) -> Generator:
     """The reachability obligations the wanted theorems rest on, decided; returns (theorems,
-    obligations, results).  With a ``build`` in a thread: while it works, each batch is the
-    obligations it has made since the last one (``obligations_so_far``: decided as they come,
+    obligations, results).  With a ``build`` at work (a child or a thread): meanwhile, each
+    batch is the obligations it has made since the last one (``build.made``: decided as they come,
     beside the other plans' batches; an empty batch waits at most 10 ms, no spinning); then
     the rest.  An obligation's result is used only if the finished build has that very
     obligation and a theorem rests on it (the others were decided for nothing)."""
@@ -107,13 +326,12 @@ def reach_plan(model: HybridModel, wanted: set, build: ReachBuild | None) -> Gen
     return theorems, covered, results
 
 
-def _while_built(model: HybridModel, build: ReachBuild, early: dict) -> Generator:
+def _while_built(model: HybridModel, build, early: dict) -> Generator:
     """The obligations of a build at work, in batches as they are made, until it is done;
     their results go to ``early``."""
-    from ..obligations.reach import obligations_so_far
     wait, seen = 0.0, set()
     while not build.done(wait):
-        new = [o for o in obligations_so_far(model) if id(o) not in seen]
+        new = [o for o in build.made() if id(o) not in seen]
         if new:
             seen |= {id(o) for o in new}
             for o, r in zip(new, (yield new)):
