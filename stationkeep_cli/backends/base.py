@@ -179,19 +179,24 @@ class _NotRational(Exception):
     pass
 
 
+def _exact(v):
+    """A sympy rational as a Python int (an integer) or Fraction."""
+    return int(v.p) if v.q == 1 else Fraction(int(v.p), int(v.q))
+
+
 def _rational_point(subs: dict) -> dict | None:
-    """The point as Python fractions when every value is rational, else None."""
+    """The point in Python ints and fractions when every value is rational, else None."""
     out = {}
     for sym, v in subs.items():
         if not v.is_Rational:
             return None
-        out[sym] = Fraction(int(v.p), int(v.q))
+        out[sym] = _exact(v)
     return out
 
 
-def _value(e, point: dict) -> Fraction:
-    """The exact value of a polynomial term at a rational point, in Python fractions (a tenth
-    of the time of sympy's substitution and expansion, which built every intermediate term);
+def _value(e, point: dict):
+    """The exact value (int or Fraction) of a polynomial term at a rational point (a tenth of
+    the time of sympy's substitution and expansion, which built every intermediate term);
     _NotRational for anything else (a function, an irrational number, a fractional power)."""
     if e.is_Symbol:
         v = point.get(e)
@@ -199,20 +204,22 @@ def _value(e, point: dict) -> Fraction:
             raise _NotRational
         return v
     if e.is_Rational:
-        return Fraction(int(e.p), int(e.q))
+        return _exact(e)
     if e.is_Add:
-        return sum((_value(a, point) for a in e.args), Fraction(0))
+        return sum(_value(a, point) for a in e.args)
     if e.is_Mul:
-        out = Fraction(1)
+        out = 1
         for a in e.args:
             out *= _value(a, point)
         return out
     if e.is_Pow and e.exp.is_Integer:
-        return _value(e.base, point) ** int(e.exp)
+        n = int(e.exp)
+        base = _value(e.base, point)
+        return base ** n if n >= 0 else Fraction(base) ** n     # never a float
     raise _NotRational
 
 
-def _sign(v: Fraction) -> int:
+def _sign(v) -> int:
     return (v > 0) - (v < 0)
 
 

@@ -224,25 +224,28 @@ def refuted_by(ob: Obligation, states: list) -> Result | None:
     the state still satisfies the hypotheses (dW's ``Q -> J`` for a J about variables that the
     domain does not constrain)."""
     from ..backends.base import falsifies
-    syms = ob.closed_formula.free_symbols
+    if not states:
+        return None
+    (conclusion, csyms), free, hypotheses = _unconstrained(ob)
+    syms = csyms.union(*[h for _, h in hypotheses])
     names = {s.name for s in syms}
-    split = None
     for state in states:
         if not names & state.keys():
             continue
         full = {n: state.get(n, sympy.Integer(0)) for n in names}
-        if falsifies(ob, full, syms) is True:
-            return _reused(ob, full)
-        if split is None:
-            split = _unconstrained(ob)
-        conclusion, free = split
-        for v in VARIANTS if free else ():
-            other = dict(full)
-            other.update({n: v for n in free})
-            if falsifies(conclusion, other) is True:
-                if falsifies(ob, other, syms) is True:
+        if not free:
+            if falsifies(ob, full, syms) is True:
+                return _reused(ob, full)
+            continue
+        # the variants change only symbols that no hypothesis mentions: where the hypotheses
+        # fail (or are undecided) at this state, they fail at every variant too
+        if any(falsifies(h, full, hsyms) is not False for h, hsyms in hypotheses):
+            continue
+        for other in [full] + [{**full, **{n: v for n in free}} for v in VARIANTS]:
+            if falsifies(conclusion, other, csyms) is True:
+                if falsifies(ob, other, syms) is True:      # the whole, exactly, once
                     return _reused(ob, other)
-                break       # the conclusion fails and the whole does not: a hypothesis fails
+                break
     return None
 
 
@@ -264,13 +267,17 @@ def _reused(ob: Obligation, state: dict) -> Result:
 
 def _unconstrained(ob: Obligation) -> tuple:
     """(the conclusion ``c`` of the closed formula ``h1 -> (h2 -> c)`` as an obligation, the
-    names of its symbols that no hypothesis mentions)."""
-    f, mentioned = ob.closed_formula, set()
+    names of its symbols that no hypothesis mentions, the hypotheses ``h1``, ``h2`` as
+    obligations); each obligation with its free symbols."""
+    f, mentioned, hyps = ob.closed_formula, set(), []
     while isinstance(f, sympy.Implies):
         h, f = f.args
         mentioned |= h.free_symbols
+        hyps.append(h)
     free = sorted(s.name for s in f.free_symbols - mentioned)
-    return Obligation(ob.id, f, "", ob.provenance, ob.kind), free
+    hypotheses = tuple((Obligation(ob.id, h, "", ob.provenance, ob.kind), h.free_symbols)
+                       for h in hyps)
+    return (Obligation(ob.id, f, "", ob.provenance, ob.kind), f.free_symbols), free, hypotheses
 
 
 def invariance(ode, inv, prefix: str, provenance: Provenance, backend: str, timeout: float,

@@ -37,6 +37,16 @@ def test_symbols_no_hypothesis_mentions_take_other_values():
     assert refuted_by(_ob(sympy.Implies(sympy.And(y >= 0, x >= 0), x >= -1)), [state]) is None
 
 
+def test_no_variant_where_a_hypothesis_fails_and_nested_hypotheses():
+    z = sympy.Symbol("z", real=True)
+    state = {"x": sympy.Integer(0), "y": sympy.Integer(-1)}
+    assert refuted_by(_ob(sympy.Implies(y >= 0, x >= -1)), [state]) is None   # y < 0
+    nested = _ob(sympy.Implies(y <= 0, sympy.Implies(z >= 0, x >= -1)))
+    r = refuted_by(nested, [state])                      # z = 0 (not in the state), x varied
+    assert r is not None and r.counterexample["z"] == 0 and not r.counterexample["x"] >= -1
+    assert refuted_by(nested, [{**state, "z": sympy.Integer(-1)}]) is None     # z < 0
+
+
 def test_the_search_in_a_worker_proves_true_and_not_false_invariants():
     prov = Provenance("t")
     true_ode = ODE(field={x: -x, y: -y}, gens=(x, y))
