@@ -278,9 +278,21 @@ def shared_context():
         _INHERITED.append(held)
         held = None
     if held is None or held[2] >= SHARED_USES:
-        held = _SHARED.held = [pid, z3.Context(), 0]
+        held = _SHARED.held = [pid, z3.Context(), 0, {}]
     held[2] += 1
     return held[1]
+
+
+def _shared_solver(make, ctx):
+    """The solver ``make`` gives in the shared context ``ctx``, made once and emptied for
+    each decision (z3's tactic, 0.26 ms, not built again)."""
+    solvers = _SHARED.held[3]
+    solver = solvers.get(make)
+    if solver is None:
+        solver = solvers[make] = make(ctx)
+    else:
+        solver.reset()
+    return solver
 
 
 def _quick_attempt(ob: Obligation, budget: float) -> Raw | None:
@@ -296,7 +308,7 @@ def _quick_attempt(ob: Obligation, budget: float) -> Raw | None:
     table: dict = {}
     negation = _negated_goal(ob, ctx, table)
     name, make, _ = STRATEGIES[0]
-    solver = make(ctx)
+    solver = _shared_solver(make, ctx)
     solver.set("timeout", max(1, int(budget * 1000)))
     solver.add(negation)
     answer = solver.check()

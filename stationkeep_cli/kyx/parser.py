@@ -269,7 +269,10 @@ class _AstBuilder:
             name = _string_value(c[1])
         text = str(body_tok).strip()
         try:
-            check_tactic(text)
+            if text not in _VALID_TACTICS:        # 60 distinct of 218 in basic + essential
+                check_tactic(text)
+                if len(_VALID_TACTICS) < 4096:
+                    _VALID_TACTICS.add(text)
         except TacticError as ex:
             line, col = offset_to_line_col(text, ex.offset, body_tok.line, body_tok.column)
             label = f" in tactic {name!r}" if name else ""
@@ -782,6 +785,7 @@ def _muldiv(left: A.Term, rest) -> A.Term:
 # ---------------------------------------------------------------------------------- the parser
 
 _lock = threading.RLock()
+_VALID_TACTICS: set = set()    # tactic texts check_tactic accepted (the same ones recur)
 _builder: Optional[_AstBuilder] = None
 _lark: Optional[Lark] = None
 
