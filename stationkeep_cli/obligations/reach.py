@@ -145,6 +145,20 @@ class Reachability:
 # the spec block
 
 def parse_reachability(model: HybridModel) -> Reachability | None:
+    """The model's reachability block, read once per model (the model and the result are
+    immutable: the build, its theorems and the abstraction transfer each ask for it)."""
+    hit = _PARSED.get(id(model))
+    if hit is not None and hit[0]() is model:
+        return hit[1]
+    R = _read_reachability(model)
+    _PARSED[id(model)] = (weakref.ref(model), R)
+    return R
+
+
+_PARSED: dict = {}        # id(model) -> (weak reference to the model, its Reachability)
+
+
+def _read_reachability(model: HybridModel) -> Reachability | None:
     spec = model.spec
     raw = spec.data.get("reachability")
     if raw is None:
