@@ -277,17 +277,31 @@ def clear_denominators(f, signs: Mapping):
     if isinstance(f, sympy.core.relational.Relational):
         if all(p.exp.is_Rational and p.exp >= 0 for p in f.atoms(sympy.Pow)):
             return f                  # no division by a term: nothing to clear (and fast)
-        diff = f.lhs - f.rhs
-        num, den = sympy.fraction(sympy.together(diff))
-        if den.is_number:
-            return f
-        sign = _denominator_sign(sympy.expand(den), signs)
-        if sign is None:
-            raise Unsupported(f"division by {den}, whose sign the precondition does not fix")
-        return f.func(sympy.expand(num * sign), 0, evaluate=False)
+        key = (f, frozenset(signs.items()))
+        out = _CLEARED.get(key)
+        if out is None:
+            out = _cleared(f, signs)
+            if len(_CLEARED) >= 1024:
+                _CLEARED.clear()
+            _CLEARED[key] = out
+        return out
     if isinstance(f, Boolean) and f.args:
         args = [clear_denominators(a, signs) for a in f.args]
         if all(a is b for a, b in zip(args, f.args)):
             return f              # nothing cleared: not rebuilt (And sorts its arguments)
         return f.func(*args)
     return f
+
+
+_CLEARED: dict = {}   # (comparison, signs) -> it cleared: an invariant recurs in its entry
+
+
+def _cleared(f, signs: Mapping):
+    """One comparison with a division by a term, multiplied out (see clear_denominators)."""
+    num, den = sympy.fraction(sympy.together(f.lhs - f.rhs))
+    if den.is_number:
+        return f
+    sign = _denominator_sign(sympy.expand(den), signs)
+    if sign is None:
+        raise Unsupported(f"division by {den}, whose sign the precondition does not fix")
+    return f.func(sympy.expand(num * sign), 0, evaluate=False)

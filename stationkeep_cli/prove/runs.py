@@ -96,6 +96,9 @@ def closed_form(field: Mapping, gens: Sequence, *, t=TIME, deadline: float | Non
     when its matrix is nilpotent: no matrix exponential otherwise)."""
     gens = tuple(gens)
     f = _full_field(field, gens)
+    key = (tuple(f.items()), t, polynomial)
+    if key in _SOLVED:
+        return dict(_SOLVED[key])
     try:
         polys = {x: sympy.Poly(e, *gens) for x, e in f.items()}
     except sympy.PolynomialError:
@@ -103,11 +106,18 @@ def closed_form(field: Mapping, gens: Sequence, *, t=TIME, deadline: float | Non
     if any(not p.domain.is_QQ and not p.domain.is_ZZ for p in polys.values()):
         return None
     sol = _picard(f, gens, t, deadline)
-    if sol is not None:
-        return sol
-    if deadline is not None and time.monotonic() > deadline:
-        return None
-    return _linear(polys, gens, t, polynomial)
+    if sol is None:
+        if deadline is not None and time.monotonic() > deadline:
+            return None
+        sol = _linear(polys, gens, t, polynomial)
+    if sol is not None:                 # (a None may be a deadline's: not kept)
+        if len(_SOLVED) >= 256:
+            _SOLVED.clear()
+        _SOLVED[key] = dict(sol)
+    return sol
+
+
+_SOLVED: dict = {}   # (field over gens, t, polynomial) -> solution: entries share their ODEs
 
 
 def _triangular(f: dict, gens: tuple) -> bool:

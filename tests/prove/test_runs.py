@@ -167,3 +167,12 @@ def test_interval_search_reads_an_implication_in_the_domain_in_place():
     r = violating_run({x: x, c: sympy.Integer(0)}, (x, c), sympy.And(sympy.Eq(x, 1), sympy.Eq(c, 1)),
                       sympy.Implies(sympy.Eq(c, 0), x > 0), x <= 2, simulate=False)
     assert r is not None and r.time > sympy.log(2)
+
+
+def test_a_kept_closed_form_is_the_same_and_not_shared():
+    f = {x: v, v: -g}
+    first = closed_form(f, (x, v, g))
+    first[x] = sympy.Integer(0)                      # the caller's copy only
+    again = closed_form(f, (x, v, g))
+    assert sympy.expand(again[x] - (x + v * TIME - g * TIME ** 2 / 2)) == 0
+    assert closed_form(f, (x, v, g), polynomial=True)[x] == again[x]

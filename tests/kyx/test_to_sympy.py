@@ -1,0 +1,22 @@
+"""dL terms and formulas to sympy: division by a term of known sign multiplied out (kept per
+comparison and signs), of unknown sign unsupported -- every time."""
+from __future__ import annotations
+
+import pytest
+import sympy
+
+from stationkeep_cli.errors import Unsupported
+from stationkeep_cli.kyx.to_sympy import clear_denominators
+
+x, b = sympy.symbols("x b", real=True)
+
+
+def test_a_division_is_cleared_by_the_sign_of_its_divisor_each_time():
+    f = sympy.And(x / b <= 1, x >= 0)
+    for _ in range(2):
+        assert clear_denominators(f, {b: 1}) == sympy.And(sympy.Le(x - b, 0, evaluate=False),
+                                                          x >= 0)
+        assert clear_denominators(f, {b: -1}) == sympy.And(sympy.Le(b - x, 0, evaluate=False),
+                                                           x >= 0)
+        with pytest.raises(Unsupported):
+            clear_denominators(f, {})
