@@ -521,9 +521,11 @@ class ReachabilityBuilder:
                                 "eps_how": eps_how}
 
     def existence_proofs(self):
-        """Each lemma's existence premises (``_existence_obs``), put where ``lemma`` would have
-        put them: searched after every lemma's other premises, when the modes' Darboux searches
-        (start_darboux) have had the time to finish beside them."""
+        """The existence premises of the lemmas built so far (``_existence_obs``), put where
+        ``lemma`` would have put them (before its lift premise).  Called after each lemma, so
+        that a build in a child process sends them as early as it can (they are decided
+        while the next lemmas are built); the modes' Darboux searches (start_darboux) run
+        beside the lemma before."""
         offset = 0
         for lem, S, bound0, slot in self.deferred:
             before, self.out = self.out, []
@@ -725,8 +727,8 @@ class ReachabilityBuilder:
     def start_darboux(self):
         """Start the Darboux search of each lemma's mode in a contained child process
         (backends/procs): they run beside the builder, which takes an answer when the existence
-        search asks for it (darboux_pairs; existence_proofs comes after every lemma's other
-        premises, so that the searches have finished by then), or kills them (stop_darboux)."""
+        search asks for it (darboux_pairs; existence_proofs comes after the lemma's other
+        premises, so that the search has had their time), or kills them (stop_darboux)."""
         modes = {lem.mode.name: lem.mode for lem in self.R.lemmas.values()}   # each once
         self.pending = list(modes.values())
         self._start_next_darboux()
@@ -1054,7 +1056,7 @@ def reachability_obligations(model: HybridModel) -> list[Obligation]:
         try:
             for lem in R.lemmas.values():
                 b.lemma(lem)
-            b.existence_proofs()
+                b.existence_proofs()
         finally:
             b.stop_darboux()
         glue = b.chain()
