@@ -23,6 +23,7 @@ from typing import Generator
 import sympy
 
 from ..backends.base import Verdict, format_value
+from ..errors import SpecError, Unsupported
 from ..spec.model import HybridModel, SafetyProperty
 from ..obligation import Obligation, Provenance, implication
 from ..obligations.coherence import abstraction_obligations
@@ -35,7 +36,8 @@ from .invariance import MAX_DEGREE, ODE, Attempt, degree_bound, invariance_plan
 from .hybrid_runs import jumping_refutation
 from .plans import parallel
 from .reach_build import background_build, built_reach, reach_plan
-from .transfer import coherence_transfer, links_verdict, reach_nonvacuity, transferred_safety
+from .transfer import (coherence_transfer, links_verdict, reach_nonvacuity,
+                       reach_nonvacuity_obligations, transferred_safety)
 
 __all__ = ["model_plan", "claim_ids", "select", "interrupted_claims", "REFUTATION_SECONDS"]
 
@@ -498,9 +500,13 @@ def _claims_plan(model: HybridModel, only: tuple, build) -> Generator:
             names.append(f"safety/{p.name}")
     plans.append(reach_plan(model, wanted, build))
     names.append("_reach")
+    early = _early_nonvacuity(model, build)
+    plans.append(_batch(early))        # beside the build: not one more round at the end
+    names.append("_nonvacuity")
     outcomes = yield from parallel(plans)
-    claims = {n: o for n, o in zip(names, outcomes) if n != "_reach"}
+    claims = {n: o for n, o in zip(names, outcomes) if not n.startswith("_")}
     theorems, covered, reach_results = outcomes[names.index("_reach")]
+    known = {o.id: (o, r) for o, r in zip(early, outcomes[names.index("_nonvacuity")])}
     why_not = built_reach(model)[2] if "reachability" in wanted else None
     if why_not:
         claims["reachability"] = ClaimResult(
@@ -509,9 +515,21 @@ def _claims_plan(model: HybridModel, only: tuple, build) -> Generator:
     if covered:
         for c in theorem_claims(model, theorems, covered, reach_results, claims):
             claims[c.id] = c
-        yield from reach_nonvacuity(model, claims)
+        yield from reach_nonvacuity(model, claims, known)
     order = claim_ids(model, reachability=bool(theorems) or "reachability" in claims)
     return [resolve(claims[c], claims) for c in order if c in claims]
+
+
+def _early_nonvacuity(model: HybridModel, build) -> list:
+    """The reachability claims' non-vacuity obligations, to decide beside the build (they do
+    not depend on it; reach_nonvacuity uses those its claims need): [] without a build, or
+    when the block cannot be read (the build reports why: its claim, or the spec error)."""
+    if build is None:
+        return []
+    try:
+        return list(reach_nonvacuity_obligations(model).values())
+    except (SpecError, Unsupported):
+        return []
 
 
 def resolve(claim: ClaimResult, claims: dict) -> ClaimResult:

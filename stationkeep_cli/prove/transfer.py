@@ -98,22 +98,34 @@ def transferred_safety(model: HybridModel, prop: SafetyProperty, plan: Generator
 
 
 
-def reach_nonvacuity(model: HybridModel, claims: dict) -> Generator:
-    """The reachability claims' initial sets (each SP lemma's ``from``, Theorem 2's
-    ``generic``) with coherence and the links' relations: a proved (or conditional) claim
-    whose set is proved empty is vacuous (not proved).  Sets the decider cannot decide
-    (angles) change nothing."""
+def reach_nonvacuity_obligations(model: HybridModel) -> dict:
+    """claim id -> the ``nonvacuous`` obligation of each reachability claim's initial set
+    (each SP lemma's ``from``, Theorem 2's ``generic``); {} without a reachability block."""
     from ..obligations.reach import parse_reachability
     reach = parse_reachability(model)
     if reach is None:
-        return
+        return {}
     relations = derived_relations(model)
     starts = {f"reachability/{n}": lemma.frm for n, lemma in reach.lemmas.items()}
     starts["reachability"] = reach.generic if reach.generic is not None else sympy.true
-    todo = [(claims[cid], nonvacuity_obligation(model, relations, cid, start, model.spec.line(
-        "reachability"))) for cid, start in starts.items() if cid in claims and
-        claims[cid].verdict in (ClaimVerdict.PROVED, ClaimVerdict.CONDITIONAL)]
-    results = (yield [ob for _c, ob in todo]) if todo else []
+    return {cid: nonvacuity_obligation(model, relations, cid, start,
+                                       model.spec.line("reachability"))
+            for cid, start in starts.items()}
+
+
+def reach_nonvacuity(model: HybridModel, claims: dict, known: dict | None = None) -> Generator:
+    """The reachability claims' initial sets (each SP lemma's ``from``, Theorem 2's
+    ``generic``) with coherence and the links' relations: a proved (or conditional) claim
+    whose set is proved empty is vacuous (not proved).  Sets the decider cannot decide
+    (angles) change nothing.  ``known``: obligation id -> (obligation, result) decided
+    before (beside the build: spec_claims), used for that very obligation."""
+    todo = [(claims[cid], ob) for cid, ob in reach_nonvacuity_obligations(model).items()
+            if cid in claims and
+            claims[cid].verdict in (ClaimVerdict.PROVED, ClaimVerdict.CONDITIONAL)]
+    known = known or {}
+    ask = [ob for _c, ob in todo if known.get(ob.id, (None,))[0] != ob]
+    asked = dict(zip(map(id, ask), (yield ask))) if ask else {}
+    results = [asked[id(ob)] if id(ob) in asked else known[ob.id][1] for _c, ob in todo]
     for (claim, ob), res in zip(todo, results):
         vacuous = res.verdict is Verdict.PROVED
         claim.attempts.append(Attempt(ob, res, "non-vacuity", used=vacuous))
