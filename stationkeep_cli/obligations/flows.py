@@ -9,7 +9,7 @@ from ..maths.lie import atoms_nnf
 from ..maths.lzz import Flow, is_invariant_ideal
 from ..spec.model import HybridModel, Mode
 
-__all__ = ["mode_flow", "equations"]
+__all__ = ["mode_flow", "mode_ideal", "equations"]
 
 
 def equations(formula) -> list:
@@ -20,6 +20,20 @@ def equations(formula) -> list:
 
 
 def mode_flow(model: HybridModel, mode: Mode) -> Flow:
+    return Flow(mode.field, list(model.state) + list(model.constants), mode_ideal(model, mode))
+
+
+_IDEALS: dict = {}    # (id(model), mode name) -> (weak reference to the model, the ideal)
+
+
+def mode_ideal(model: HybridModel, mode: Mode) -> tuple:
+    """The invariant ideal of the mode's flow (``mode_flow(model, mode).ideal``: expanded,
+    without zeros), found once per model and mode (the claims' plans ask for it again and
+    again; each try of a part is a Groebner basis)."""
+    import weakref
+    hit = _IDEALS.get((id(model), mode.name))
+    if hit is not None and hit[0]() is model:
+        return hit[1]
     gens = list(model.state) + list(model.constants)
     ideal = [q for c in model.constants.values() for q in equations(c.facts)]
     ideal += equations(model.coherence)
@@ -32,4 +46,6 @@ def mode_flow(model: HybridModel, mode: Mode) -> Flow:
                 break
         else:
             ideal = []
-    return Flow(mode.field, gens, ideal)
+    out = tuple(sympy.expand(q) for q in ideal if sympy.expand(q) != 0)   # as Flow keeps it
+    _IDEALS[(id(model), mode.name)] = (weakref.ref(model), out)
+    return out

@@ -58,8 +58,15 @@ def _angle_pairs(abst: dict) -> dict:
 
 
 def _checked_equation(lhs: sympy.Expr, abst: dict) -> bool:
-    """Does ``lhs = 0`` hold identically once every variable is its abstracted term?"""
+    """Does ``lhs = 0`` hold identically once every variable is its abstracted term?  First
+    with sin(a)^2 written 1 - cos(a)^2 and expanded (an identity: 0 there is 0 here; the
+    cos/sin pair's relation in a millisecond), else by sympy's simplification (40 ms)."""
     back = sympy.expand(lhs.subs(abst, simultaneous=True))
+    plain = back
+    for s in back.atoms(sympy.sin):
+        plain = plain.subs(s ** 2, 1 - sympy.cos(s.args[0]) ** 2)
+    if sympy.expand(plain) == 0:
+        return True
     return sympy.simplify(sympy.trigsimp(back)) == 0
 
 

@@ -27,7 +27,7 @@ from ..errors import SpecError, Unsupported
 from ..spec.model import HybridModel, SafetyProperty
 from ..obligation import Obligation, Provenance, implication
 from ..obligations.coherence import abstraction_obligations
-from ..obligations.flows import equations, mode_flow
+from ..obligations.flows import equations, mode_ideal
 from ..obligations.safety import safety_premises, safety_theorem, transfer_note
 from ..obligations.transfer import derived_relations
 from ..spec.formula import to_infix
@@ -78,7 +78,7 @@ def _fixed_verdict(attempts) -> tuple[ClaimVerdict, str]:
 def _mode_ode(model: HybridModel, mode, domain, *, with_coherence: bool) -> ODE:
     gens = tuple(model.state) + tuple(model.constants)
     if with_coherence:
-        ideal = tuple(mode_flow(model, mode).ideal)
+        ideal = mode_ideal(model, mode)
     else:
         ideal = tuple(q for c in model.constants.values() for q in equations(c.facts))
     return ODE(mode.field, domain, model.constant_facts, gens, ideal, mode.name)
@@ -333,7 +333,7 @@ def _refute_safety(model: HybridModel, prop: SafetyProperty, base: str,
     for m in ([model.modes[n] for n in modes] if small else ()):
         gens = tuple(model.state) + tuple(model.constants)
         try:
-            flow = Flow(integral_field(m.field, gens), gens, mode_flow(model, m).ideal)
+            flow = Flow(integral_field(m.field, gens), gens, mode_ideal(model, m))
             bad = leaves_at_once(flow, start, m.domain, prop.post, also=C)
         except (LieChainTooLong, ValueError, sympy.PolynomialError):
             continue
