@@ -163,10 +163,16 @@ class _Planner:
         self.gave_up: list = []           # phases cut short for want of budget (verdict unknown)
         self.deep: set = set()            # the candidates (numbers) tried with every rule
         self.quick = min(timeout, max(QUICK_MIN_S, QUICK_SHARE * timeout))
+        self.printed: dict = {}           # formula -> its text (text)
 
     # -- helpers -------------------------------------------------------------------------
     def text(self, f) -> str:
-        return to_infix(f, self.names)
+        """``f`` printed with the archive's names, once per formula (descriptions and reasons
+        print the same invariants again)."""
+        out = self.printed.get(f)
+        if out is None:
+            out = self.printed[f] = to_infix(f, self.names)
+        return out
 
     def cex_text(self, cex) -> dict | None:
         if not cex:
