@@ -255,6 +255,23 @@ class _Ring:
         return out
 
 
+def _exact_quotient(v, h):
+    """v / h when h divides v (the quotient ``v.div(h)`` gives with remainder 0), else None.
+    A monomial h over a field divides term by term; otherwise h's leading monomial must
+    divide v's (in any monomial order) before the division is worth running."""
+    if len(h) == 1 and v.ring.domain.is_Field:
+        (mon, c), = h.items()
+        if any(any(a < b for a, b in zip(m, mon)) for m in v):
+            return None
+        quo = v.ring.domain.quo
+        return v.ring.from_dict({tuple(a - b for a, b in zip(m, mon)): quo(k, c)
+                                 for m, k in v.items()})
+    if any(a < b for a, b in zip(v.LM, h.LM)):
+        return None
+    q, r = v.div(h)
+    return None if r else q
+
+
 def _total_degree(p) -> int:
     return max((sum(m) for m in p.keys()), default=-1)
 
@@ -619,8 +636,8 @@ class _Spectrum:
         rest, divisor = v, None
         for h in nonzero:
             while not rest.is_ground:
-                q, r = rest.div(h)
-                if r:
+                q = _exact_quotient(rest, h)
+                if q is None:
                     break
                 rest = q
                 divisor = h if divisor is None else divisor * h
