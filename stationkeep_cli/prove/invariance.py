@@ -198,6 +198,28 @@ def _barrier_formula(atom, field_):
     return on, goal
 
 
+_FLOWS: dict = {}      # (field, gens, ideal) -> its lzz.Flow, in this process
+
+
+def _flow(ode: ODE, gens: tuple):
+    """The LZZ flow of the ODE over ``gens`` (its field made integral; the ideal dropped when it
+    is not invariant), made once per process: its ideal chains, bases and signs are kept
+    inside it for every conjunct, pass and search (and its ideal is checked once)."""
+    from ..maths.lzz import Flow, integral_field
+    key = (tuple(ode.field.items()), gens, tuple(ode.ideal))
+    flow = _FLOWS.get(key)
+    if flow is None:
+        field_ = integral_field(ode.field, gens)
+        try:
+            flow = Flow(field_, gens, ode.ideal)
+        except ValueError:        # the ideal is not invariant under this field
+            flow = Flow(field_, gens)
+        if len(_FLOWS) >= 64:
+            _FLOWS.clear()
+        _FLOWS[key] = flow
+    return flow
+
+
 class _Search:
     """The state of one invariance search (see ``invariance_plan``)."""
 
@@ -307,15 +329,11 @@ class _Search:
     def lzz(self, S, H, where: str | None):
         """The two LZZ obligations for ``S`` under the domain ``H`` (None, reason when the
         conditions cannot be built)."""
-        from ..maths.lzz import Flow, LieChainTooLong, integral_field, invariance_conditions
+        from ..maths.lzz import LieChainTooLong, invariance_conditions
         if self.too_big:
             return None, f"degree above {MAX_DEGREE}: not tried"
-        field_ = integral_field(self.ode.field, self.gens)
         try:
-            try:
-                flow = Flow(field_, self.gens, self.ode.ideal)
-            except ValueError:        # the ideal is not invariant under this field
-                flow = Flow(field_, self.gens)
+            flow = _flow(self.ode, self.gens)
             fwd, bwd = invariance_conditions(flow, S, H)
         except LieChainTooLong as exc:
             return None, str(exc)

@@ -101,3 +101,14 @@ def test_dbx_premise_has_the_cofactor_and_the_strict_antecedent(run_plan):
     ob = next(a.obligation for a in out.attempts if a.rule == "dbx")
     # Q & p > 0 -> p' >= q*p  (KeYmaera X's dbx condition for >)
     assert ob.formula.args[0].has(x > 0)
+
+
+def test_lzz_answers_the_same_when_its_flow_is_reused(run_plan):
+    """The LZZ flow of an ODE is made once per process (its chains kept): a true set and a
+    false one under the same field, each twice, in either order."""
+    field = {x: x * (1 - y), y: y * (x - 1)}
+    for _ in range(2):
+        ok = run_plan(plan(field, sympy.And(x > 0, y > 0), method="lzz"))
+        bad = run_plan(plan(field, sympy.And(x > 0, y > 1), method="lzz"))
+        assert ok.proved and "lzz" in ok.rule
+        assert not bad.proved and bad.left_at is not None
