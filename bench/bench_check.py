@@ -10,7 +10,7 @@ median wall and CPU seconds (CPU of the command and every worker it started):
 
 Then, in this process, where the time of a cold run goes: loading the spec, building the
 reachability obligations, and the proof search (obligations decided over the Decider).  Here
-the stages run one after the other; in the command the build runs in a thread beside the
+the stages run one after the other; in the command the build runs in a child process beside the
 proof search of the other claims (prove/reach_build.py), so its wall time is not the sum.
 
     python bench/bench_check.py [SPEC] [--runs N] [--backend auto] [--timeout S]

@@ -1,24 +1,24 @@
 """The reachability obligations of a model: built once (``built_reach``), and, when the
-whole spec is checked, in a thread beside the decisions of the other claims (``ReachBuild``,
-``background_build``), then decided (``reach_plan``, a sub-plan of ``spec_claims.model_plan``).
+whole spec is checked, in a forked child process (``ReachChild``; a thread, ``ReachBuild``,
+where the system cannot fork) beside the decisions of the other claims (``background_build``),
+then decided (``reach_plan``, a sub-plan of ``spec_claims.model_plan``).
 
 The build (obligations/reach.py: LZZ conditions, existence proofs, the Darboux searches) takes
-about a second in the main process; without the thread the workers wait for it.  With it, the
-abstraction, coherence and safety claims' first batches are decided meanwhile on the other
-core (bench/bench_check.py).  The thread runs the very call the plan would make, so the
-obligations are the same; the decider's workers are forked before it starts
-(``Decider.start``, called by ``plans.drive``), and a run that ends before it (Ctrl-C, an
-error; ``drive`` closes the plan) kills its Darboux children (``ReachBuild.stop``, from
-``spec_claims.model_plan``).
+most of a second; without it beside them the workers would wait for it.  With it, the
+abstraction, coherence and safety claims' first batches are decided meanwhile, and the build's
+obligations as they are made (bench/bench_check.py).  The child or thread runs the very call
+the plan would make, so the obligations are the same; the decider's workers are forked before
+it starts (``Decider.start``, called by ``plans.drive``), and a run that ends before it
+(Ctrl-C, an error; ``drive`` closes the plan) stops it and its Darboux children (``stop``,
+from ``spec_claims.model_plan``).
 
-Where the system can fork, the build runs in a forked child process instead (``ReachChild``):
-the same call on the same model, in a process of its own, so that it does not share the
-interpreter lock with the plans of the other claims and the handling of their results (a
-thread left the main process about 1.8 s of CPU on one core).  It sends each obligation as it
+The child (``ReachChild``) makes the same call on the same model in a process of its own, so
+that it does not share the interpreter lock with the plans of the other claims and the
+handling of their results (with a thread the main process did 1.8 s of CPU on one core).  It sends each obligation as it
 is made, then the build's order, theorems and lemma summaries (``backends/wire``: rebuilt as
 sent, ``==`` and the same ``srepr``); the main process adopts them as its own build
 (``reach.keep_build``).  The child is contained (``backends/procs``: its own process group, a
-subreaper, its Darboux children in its tree) and killed with them on any early end; when it
+subreaper, its Darboux children in its tree) and ended with them on any early end; when it
 fails (a spec error, a crash) the build runs again here, for the same answer or error.
 """
 from __future__ import annotations
