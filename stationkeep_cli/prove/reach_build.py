@@ -14,9 +14,10 @@ from ``spec_claims.model_plan``).
 
 The child (``ReachChild``) makes the same call on the same model in a process of its own, so
 that it does not share the interpreter lock with the plans of the other claims and the
-handling of their results (with a thread the main process did 1.8 s of CPU on one core).  It sends each obligation as it
-is made, then the build's order, theorems and lemma summaries (``backends/wire``: rebuilt as
-sent, ``==`` and the same ``srepr``); the main process adopts them as its own build
+handling of their results (with a thread the main process did 1.8 s of CPU on one core).
+It sends each obligation as it is made, then the build's order, theorems and lemma summaries
+(``backends/wire``: rebuilt as sent, ``==`` and the same ``srepr``); the main process adopts
+them as its own build
 (``reach.keep_build``).  The child is contained (``backends/procs``: its own process group, a
 subreaper, its Darboux children in its tree) and ended with them on any early end; when it
 fails (a spec error, a crash) the build runs again here, for the same answer or error.
