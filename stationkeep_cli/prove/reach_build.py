@@ -17,10 +17,10 @@ that it does not share the interpreter lock with the plans of the other claims a
 handling of their results (with a thread the main process did 1.8 s of CPU on one core).
 It sends each obligation as it is made, then the build's order, theorems and lemma summaries
 (``backends/wire``: rebuilt as sent, ``==`` and the same ``srepr``); the main process adopts
-them as its own build
-(``reach.keep_build``).  The child is contained (``backends/procs``: its own process group, a
-subreaper, its Darboux children in its tree) and ended with them on any early end; when it
-fails (a spec error, a crash) the build runs again here, for the same answer or error.
+them as its own build (``reach.keep_build``).  The child is contained (``backends/procs``: its
+own process group, a subreaper, its Darboux children in its tree) and ended with them on any
+early end; when it fails (a spec error, a crash) the build runs again here, for the same
+answer or error.
 """
 from __future__ import annotations
 
