@@ -33,7 +33,7 @@ from ..errors import Unsupported
 from . import ast as A
 
 __all__ = ["Unsupported", "Definition", "definitions_table", "dl_name", "term_to_sympy",
-           "formula_to_sympy", "KYX_MATH", "clear_denominators", "check_divisors"]
+           "formula_to_sympy", "KYX_MATH", "clear_denominators", "check_divisors", "lattice"]
 
 # the functions of KeYmaera X's kyx.math package (and the legacy built-ins): never polynomial
 KYX_MATH = frozenset({"abs", "min", "max", "sqrt", "div", "exp", "e", "sin", "cos", "pi", "tan",
@@ -202,8 +202,9 @@ class _Translator:
             return sympy.Not(self.formula(f.operand))
         if isinstance(f, A.BinaryFormula):
             a, b = self.formula(f.left), self.formula(f.right)
-            return {"&": sympy.And, "|": sympy.Or, "->": sympy.Implies,
-                    "<->": sympy.Equivalent}[f.op](a, b)
+            if f.op in ("&", "|"):
+                return lattice(sympy.And if f.op == "&" else sympy.Or, (a, b))
+            return {"->": sympy.Implies, "<->": sympy.Equivalent}[f.op](a, b)
         if isinstance(f, A.PredApp):
             name = dl_name(f.name, f.index)
             d = self.definitions.get(name)
@@ -224,6 +225,24 @@ class _Translator:
         if isinstance(f, A.FormulaHole):
             raise Unsupported("exercise blank in a formula")
         raise Unsupported(f"formula {type(f).__name__} is not first-order real arithmetic")
+
+
+_LATTICES: dict = {}     # (And or Or, arguments) -> sympy's result
+
+
+def lattice(cls, args: tuple):
+    """``cls(*args)`` for sympy's ``And`` or ``Or``, kept: its constructor sorts and
+    canonicalises its arguments on every call, and an import builds the same conjunctions
+    again and again (an entry tried as an ODE problem and then as a box problem, a
+    candidate's invariant, the same problem in two archives: 166 distinct of 774 in
+    benchmarks-basic and -essential).  The same object as ``cls(*args)``."""
+    key = (cls, args)
+    out = _LATTICES.get(key)
+    if out is None:
+        if len(_LATTICES) >= 4096:
+            _LATTICES.clear()
+        out = _LATTICES[key] = cls(*args)
+    return out
 
 
 def term_to_sympy(ast, symbols: MutableMapping[str, sympy.Symbol] | None = None, *,

@@ -58,7 +58,7 @@ from sympy.logic.boolalg import Boolean
 from ..errors import KyxSyntaxError, Unsupported
 from ..kyx import ast as A
 from ..spec.formula import to_infix
-from ..kyx.to_sympy import definitions_table, dl_name, formula_to_sympy, term_to_sympy
+from ..kyx.to_sympy import definitions_table, dl_name, formula_to_sympy, lattice, term_to_sympy
 
 __all__ = ["Mode", "Candidate", "Imported", "Skipped", "convert_entry", "convert_archive",
            "load_archive", "spec_identifier", "tactic_invariants"]
@@ -91,7 +91,7 @@ class Candidate:
 
     @cached_property
     def invariant(self) -> Boolean:
-        return sympy.And(*self.parts)
+        return lattice(sympy.And, tuple(self.parts))
 
     def text(self, names=None) -> str:
         return to_infix(self.invariant, names)
@@ -559,7 +559,7 @@ class _Candidates(list):
         parts = tuple(dict.fromkeys(p for p in parts if p is not sympy.true))
         if not parts:
             return
-        inv = sympy.And(*parts)
+        inv = lattice(sympy.And, parts)
         if any(c.invariant == inv for c in self):
             return
         self.append(Candidate(source, parts, given))
@@ -645,9 +645,9 @@ def _parameters(pre, post, modes: tuple, candidates: list, state_set: set) -> tu
 
 def _parameter_facts(pre, state_set: set) -> Boolean:
     """The comparisons of ``pre`` over parameters only (constant along every run)."""
-    return sympy.And(*[a for a in _conjuncts(pre)
-                       if isinstance(a, sympy.core.relational.Relational)
-                       and a.free_symbols and not (a.free_symbols & state_set)])
+    return lattice(sympy.And, tuple(a for a in _conjuncts(pre)
+                                    if isinstance(a, sympy.core.relational.Relational)
+                                    and a.free_symbols and not (a.free_symbols & state_set)))
 
 
 def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
@@ -682,7 +682,7 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
         modes = (Mode("flow", {x: fld.get(x, sympy.Integer(0)) for x in state}, domain),)
     else:
         modes = _loop_modes(modes_data, state, shape.sequence, notes)
-    pre = sympy.And(*pre_parts)
+    pre = lattice(sympy.And, tuple(pre_parts))
 
     candidates = _candidates(entry, tr, shape, modes_data[0][4] if not loop else [], modes,
                              pre, post, notes)
@@ -939,7 +939,7 @@ def _top_precondition(problem) -> Boolean:
             parts.append(f.args[0])
             f = f.args[1]
         else:
-            return sympy.And(*parts)
+            return lattice(sympy.And, tuple(parts))
 
 
 def convert_box_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,

@@ -20,3 +20,13 @@ def test_a_division_is_cleared_by_the_sign_of_its_divisor_each_time():
                                                            x >= 0)
         with pytest.raises(Unsupported):
             clear_denominators(f, {})
+
+
+def test_a_kept_conjunction_is_sympys():
+    from stationkeep_cli.kyx.to_sympy import lattice
+    args = (x > 0, b < x, sympy.Eq(x, b))
+    for _ in range(2):
+        assert lattice(sympy.And, args) == sympy.And(*args)
+        assert lattice(sympy.Or, args) == sympy.Or(*args)
+    assert lattice(sympy.And, (x > 0, sympy.true)) == (x > 0)
+    assert lattice(sympy.And, (x > 0, x <= 0)) is sympy.false
