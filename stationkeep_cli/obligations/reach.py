@@ -520,14 +520,17 @@ class ReachabilityBuilder:
                                 "S": sympy.And(Sraw, C), "S_tr": S, "X0": X0C, "XT": XT, "H": H,
                                 "eps_how": eps_how}
 
-    def existence_proofs(self):
-        """The existence premises of the lemmas built so far (``_existence_obs``), put where
-        ``lemma`` would have put them (before its lift premise).  Called after each lemma, so
-        that a build in a child process sends them as early as it can (they are decided
-        while the next lemmas are built); the modes' Darboux searches (start_darboux) run
-        beside the lemma before."""
-        offset = 0
-        for lem, S, bound0, slot in self.deferred:
+    def existence_proofs(self, *, ready_only: bool = False):
+        """The existence premises of the lemmas built so far (``_existence_obs``), in order,
+        put where ``lemma`` would have put them (before its lift premise).  With
+        ``ready_only`` (after each lemma: a build in a child process then sends them while
+        the next lemmas are built) it stops at the first lemma whose mode's Darboux search
+        (start_darboux) has not answered yet, rather than wait for it; the rest come later."""
+        offset, left = 0, []
+        for i, (lem, S, bound0, slot) in enumerate(self.deferred):
+            if ready_only and not self._darboux_ready(lem.mode):
+                left = [(*entry[:3], entry[3] + offset) for entry in self.deferred[i:]]
+                break
             before, self.out = self.out, []
             try:
                 proof, existence = self._existence_obs(lem, S, bound0)
@@ -537,7 +540,15 @@ class ReachabilityBuilder:
             offset += len(made)
             self.summaries[lem.name]["existence"] = existence
             self.summaries[lem.name]["existence_proof"] = proof
-        self.deferred = []
+        self.deferred = left
+
+    def _darboux_ready(self, mode: Mode) -> bool:
+        """Can darboux_pairs answer for the mode without waiting (found, or its child's answer
+        in the pipe)?"""
+        import select
+        child = self.children.get(mode.name)
+        return mode.name in self.darboux or child is None or \
+            bool(select.select([child.fd], [], [], 0)[0])
 
     def _epsilon(self, lem: Lemma, S, dp):
         """The lemma's epsilon: given, or the largest found on S; how it was found; its notes."""
@@ -1056,7 +1067,8 @@ def reachability_obligations(model: HybridModel) -> list[Obligation]:
         try:
             for lem in R.lemmas.values():
                 b.lemma(lem)
-                b.existence_proofs()
+                b.existence_proofs(ready_only=True)
+            b.existence_proofs()
         finally:
             b.stop_darboux()
         glue = b.chain()
