@@ -25,6 +25,7 @@ hit costs a hash and a file read.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import os
@@ -57,11 +58,23 @@ def text_keys(text: str, salt: str) -> list[str]:
     return [_digest("text", salt, whole, str(i), ch.name or "") for i, ch in enumerate(chunks)]
 
 
+@functools.lru_cache(maxsize=1)
+def _rebuilt_classes() -> frozenset:
+    """The classes whose objects their class and arguments determine: arithmetic, relations,
+    connectives (a ``Poly`` keeps its domain apart from its arguments: printed by srepr)."""
+    import sympy
+    from sympy.core import relational as R
+    return frozenset({sympy.Add, sympy.Mul, sympy.Pow, R.Equality, R.Unequality,
+                      R.StrictLessThan, R.LessThan, R.StrictGreaterThan, R.GreaterThan,
+                      sympy.And, sympy.Or, sympy.Not, sympy.Implies, sympy.Equivalent,
+                      sympy.Xor})
+
+
 def _sympy_text(e, memo: dict) -> str:
-    """A text that determines the sympy object ``e``, as ``srepr`` does: a compound by its
-    class and arguments (sympy rebuilds every object from them), a symbol by its name and
-    assumptions, an integer or rational by its digits, any other atom by ``srepr``.  A
-    third of srepr's time (its printer dispatch), shared subterms printed once."""
+    """A text that determines the sympy object ``e``, as ``srepr`` does: arithmetic, relations
+    and connectives by their class and arguments, a symbol by its name and assumptions, an
+    integer or rational by its digits, anything else by ``srepr``.  A fifth of srepr's time
+    (its printer dispatch), shared subterms printed once."""
     t = type(e)
     out = memo.get((t, e))
     if out is not None:
@@ -73,10 +86,10 @@ def _sympy_text(e, memo: dict) -> str:
         out = f"Integer({e.p})"
     elif isinstance(e, sympy.Rational):
         out = f"Rational({e.p},{e.q})"
-    elif not e.args:
-        out = sympy.srepr(e)
-    else:
+    elif t in _rebuilt_classes():
         out = f"{t.__name__}({','.join(_sympy_text(a, memo) for a in e.args)})"
+    else:
+        out = sympy.srepr(e)
     memo[(t, e)] = out
     return out
 
