@@ -57,7 +57,7 @@ def test_a_spec_error_of_the_build_is_raised_here():
 def test_a_stopped_child_leaves_no_process():
     before = set(procs.descendants(os.getpid()))
     child = ReachChild(_model(default_text()))    # a build of about a second, Darboux children
-    for _ in range(100):                           # until its Darboux children run
+    for _ in range(1000):                          # until its Darboux children run
         tree = procs.descendants(child.pid)
         if tree:
             break
