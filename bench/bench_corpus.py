@@ -4,7 +4,7 @@ unknown / unsupported / error, CPU and wall seconds, and the share of CPU spent 
 obligations ended unknown (time limits).
 
     python bench/bench_corpus.py [CORPUS_DIR_OR_FILES ...] [-j N] [--timeout S] [--backend B]
-                                 [--json OUT] [--verbose] [--baseline OLD.json]
+                                 [--json OUT] [--verbose] [--baseline OLD.json] [--top N]
                                  [--decider [--cache-dir DIR | --no-cache]]
 
 Default: every archive of corpus/modern (``$SKVERIFY_KYX_CORPUS``, else ``../shared/kyx/corpus``
@@ -102,6 +102,20 @@ def _print_unknown_cpu(rows: list, top: int = 5) -> None:
         print(f"    {unk:7.1f} / {cpu:7.1f}  {o['verdict']:<10} {archive} {o['entry']}")
 
 
+def _print_top_cpu(rows: list, top: int) -> None:
+    """The entries that cost the most CPU (their tasks' CPU in the workers; the parent's
+    share -- parsing, conversion, planning -- is in the archive's ``cpu s`` only)."""
+    worst = sorted(((o["cpu_seconds"], r["archive"], o) for r in rows for o in r["outcomes"]
+                    if o.get("cpu_seconds")), key=lambda t: -t[0])[:top]
+    tasks = sum(o.get("cpu_seconds") or 0.0 for r in rows for o in r["outcomes"])
+    parent = sum(r["cpu s"] for r in rows) - tasks
+    if worst:
+        print(f"most CPU (cpu s, verdict, entry; the tasks' CPU, the parent's "
+              f"{parent:.2f} s apart):")
+    for cpu, archive, o in worst:
+        print(f"    {cpu:7.2f}  {o['verdict']:<10} {archive} {o['entry']}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("paths", nargs="*")
@@ -111,6 +125,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", dest="json_out")
     ap.add_argument("--baseline")
     ap.add_argument("--verbose", action="store_true", help="print every entry's verdict too")
+    ap.add_argument("--top", type=int, default=5, help="print the N entries costing most CPU")
     ap.add_argument("--decider", action="store_true")
     ap.add_argument("--cache-dir", type=Path)
     ap.add_argument("--no-cache", action="store_true")
@@ -174,6 +189,7 @@ def main(argv=None) -> int:
     print(f"{'TOTAL':<40}" + "".join(f"{_fmt(total[k]):>8}" for k in COLS))
     _print_first_and_false(rows)
     _print_unknown_cpu(rows)
+    _print_top_cpu(rows, args.top)
     try:
         load = " load average %.1f %.1f %.1f;" % os.getloadavg()
     except OSError:
