@@ -158,8 +158,21 @@ def _is_atom(f) -> bool:
     return isinstance(f, sympy.core.relational.Relational)
 
 
+_COFACTORS: dict = {}    # (p, field, ideal, gens) -> _cofactor's answer, in this process
+
+
 def _cofactor(p, ode: ODE, gens) -> sympy.Expr | None:
-    """q with p' = q*p + r, r reduced by p and the invariant ideal (None when q = 0)."""
+    """q with p' = q*p + r, r reduced by p and the invariant ideal (None when q = 0); kept
+    per process (the short and the full pass of a candidate ask again)."""
+    key = (p, tuple(ode.field.items()), tuple(ode.ideal), tuple(gens))
+    if key not in _COFACTORS:
+        if len(_COFACTORS) >= 4096:
+            _COFACTORS.clear()
+        _COFACTORS[key] = _divided(p, ode, gens)
+    return _COFACTORS[key]
+
+
+def _divided(p, ode: ODE, gens) -> sympy.Expr | None:
     dp = lie_derivative(p, ode.field)
     if dp == 0:
         return None
@@ -412,8 +425,9 @@ class _Search:
         if len(proved) == n:
             return self.success(list(proved.values()))
         if n == 1 or "lzz" not in allowed:
+            # one conjunct: its LZZ (under the ODE's own domain) was LZZ on the whole set
             return self.failure(unknown=self._lzz_unknown() if "lzz" in allowed
-                                else self._any_unknown())
+                                else self._any_unknown(), whole_set_lzz=n == 1)
         # the cuts failed: LZZ on the whole set
         obs, reason = self.lzz(self.inv, self.ode.domain, None)
         if obs is None:
@@ -425,7 +439,8 @@ class _Search:
             return self.success([(Step(self.inv, "lzz"), atts)])
         bad = next(a for a in atts if a.result.verdict is not Verdict.PROVED)
         self.failures.append(("lzz", bad, ""))
-        return self.failure(unknown=bad.result.verdict is not Verdict.REFUTED)
+        return self.failure(unknown=bad.result.verdict is not Verdict.REFUTED,
+                            whole_set_lzz=True)
 
     @staticmethod
     def first_try(tried: dict, k: int, rule: str, proved: dict) -> bool:
@@ -481,9 +496,16 @@ class _Search:
                 a.used = True
         return InvarianceOutcome(True, tuple(steps), self.attempts, [], False)
 
-    def failure(self, unknown: bool) -> InvarianceOutcome:
-        left = next((a for r, a, _ in self.failures
-                     if r == "lzz" and a is not None and a.result.verdict is Verdict.REFUTED), None)
+    def failure(self, unknown: bool, whole_set_lzz: bool = False) -> InvarianceOutcome:
+        """``left_at``: LZZ's exact refutation of the whole set under the ODE's domain -- the
+        last LZZ failure, and only when it was about the whole set (``whole_set_lzz``).  LZZ
+        refuting one conjunct with only some of the others cut into the domain says nothing
+        about the whole set (x <= 1 & y <= 0 can be invariant while y <= 0 alone is not)."""
+        last = self.failures[-1] if self.failures else None
+        left = None
+        if (whole_set_lzz and last is not None and last[0] == "lzz" and last[1] is not None
+                and last[1].result.verdict is Verdict.REFUTED):
+            left = last[1]
         return InvarianceOutcome(False, (), self.attempts, list(self.failures), unknown, left)
 
 
