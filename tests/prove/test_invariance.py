@@ -112,3 +112,30 @@ def test_lzz_answers_the_same_when_its_flow_is_reused(run_plan):
         bad = run_plan(plan(field, sympy.And(x > 0, y > 1), method="lzz"))
         assert ok.proved and "lzz" in ok.rule
         assert not bad.proved and bad.left_at is not None
+
+
+def test_lzz_refuting_one_conjunct_is_not_a_state_where_the_whole_set_is_left():
+    """Under the rotation x' = -y, y' = x the disc & x <= 2 is invariant (it is the disc), while
+    x <= 2 alone is left at x = 2, y < 0.  When the disc's premises and LZZ on the whole set
+    are not decided (here: answered unknown), LZZ's refutation of x <= 2 on its own must not be
+    reported as a state where the set is left: the outcome is unknown, with no ``left_at``."""
+    from stationkeep_cli.backends.base import Result
+    from stationkeep_cli.prove.plans import drive
+
+    from .conftest import InProcessZ3
+
+    z3 = InProcessZ3()
+
+    class OnlyTheHalfPlane:     # decides the premises about x <= 2 alone, nothing else
+        def decide(self, obligations):
+            return [z3.decide([ob])[0] if ob.description.startswith("x - 2 <= 0 ")
+                    else Result(ob.id, "-", Verdict.UNKNOWN, None, "held back by the test")
+                    for ob in obligations]
+
+    inv = sympy.And(x ** 2 + y ** 2 <= 1, x <= 2)
+    out = drive(plan({x: -y, y: x}, inv), OnlyTheHalfPlane())
+    refuted = [a for a in out.attempts if a.rule == "lzz" and a.result.verdict is Verdict.REFUTED]
+    assert refuted and all("/cut" in a.obligation.id for a in refuted)   # x <= 2 alone: left
+    assert not out.proved and out.unknown and out.left_at is None
+    # decided for real, the whole set is proved (by cuts or by LZZ on the whole set)
+    assert drive(plan({x: -y, y: x}, inv), z3).proved
