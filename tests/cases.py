@@ -451,4 +451,16 @@ GENERATION_CASES = [
     GenerationCase("drift", {"x": "1"}, "x = 0", "x <= 5", False, note="x = t"),
     GenerationCase("damped-irrational", {"x": "y", "y": "-x"}, "x^2 = 2 & y = 0", "x <= 1",
                    False, note="init is x = sqrt(2) or -sqrt(2): the first violates post"),
+    # products of independent subsystems (prove/components.py): generated part by part
+    GenerationCase("product-and", {"x": "-y", "y": "x", "z": "-z"}, "x = 1 & y = 0 & z = 1",
+                   "x <= 1 & z <= 1", True,
+                   note="the rotation's circle and z's decay, each for its own part"),
+    GenerationCase("product-or", {"x": "-y", "y": "x", "z": "-z"}, "x = 1 & y = 0 & z = 1",
+                   "y <= 1/2 | z <= 1", True, note="z <= 1 alone closes the disjunction"),
+    GenerationCase("product-and-false", {"x": "-y", "y": "x", "z": "-z"},
+                   "x = 1 & y = 0 & z = 1", "y <= 1/2 & z <= 1", False,
+                   note="the circle through (1, 0) reaches y = 1, whatever z does"),
+    GenerationCase("product-or-false", {"x": "-y", "y": "x", "z": "z"},
+                   "x = 1 & y = 0 & z = 1", "y <= 1/2 | z <= 2", False,
+                   note="at t = pi/2: y = 1 and z = e^(pi/2) > 2"),
 ]

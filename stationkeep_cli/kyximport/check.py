@@ -22,9 +22,12 @@ hopeless premises cost the short limit, and a provable candidate is reached befo
 an invariant is generated (generated.py, prove/invgen.py) and checked like the others
 (``--no-hints`` drops the given ones first); only when that fails too are runs simulated
 (prove/runs.py: numerical integration, the costly search), a certified one making the entry
-false.  One budget per entry, ENTRY_BUDGET x timeout, covers every phase: once its obligations
-that ended unknown have taken that long, no more candidates, deepening or generation are tried,
-and the verdict is unknown (never not proved: not every method was really tried).
+false.  One budget per entry, ENTRY_BUDGET x timeout of obligations that ended unknown, shared
+by its phases -- the given invariants, the guesses, the generator (PHASE_SHARES) -- so that the
+time-outs of one phase do not starve the next: a phase may use what no later phase has reserved
+(its share not yet spent), and always at least its own share not yet spent.  A phase with
+nothing left tries no more candidates, deepening or generation, and the verdict is unknown
+(never not proved: not every method was really tried).
 
 Verdicts (of the entry, a claim; its obligations are only the premises of one method):
 
@@ -82,6 +85,10 @@ INVARIANCE_BUDGET = 4
 # one, the generator): once its obligations that ended unknown (time limits) have taken this
 # many times --timeout, nothing more is tried that could end so (the verdict is then unknown)
 ENTRY_BUDGET = 3
+# the shares of ENTRY_BUDGET (x --timeout) reserved for each phase, in order: the given
+# invariants (@invariant, tactics), the guesses (post, pre, ...), the generator; a phase the
+# entry does not have reserves nothing (its share goes to the others)
+PHASE_SHARES = (("given", 1.0), ("guesses", 0.5), ("generation", 1.5))
 # the short limit per obligation of the first pass over the candidates (and of the generator's
 # obligations): this share of --timeout, at least QUICK_MIN_S; the full --timeout only in the
 # second pass, for candidates that failed by a time limit alone (iterative deepening)
@@ -159,6 +166,8 @@ class _Planner:
         self.names = {s: imp.dl_names.get(s, s.name) for s in imp.symbols}
         self.backends_used: set = set()
         self.unknown_spent = 0.0          # seconds of this entry's obligations that ended unknown
+        self.phase = "given"              # the phase now running (PHASE_SHARES)
+        self.spent = {name: 0.0 for name, _ in PHASE_SHARES}   # unknown seconds per phase
         self.skipped: list = []           # candidates not tried (ENTRY_BUDGET used up)
         self.gave_up: list = []           # phases cut short for want of budget (verdict unknown)
         self.deep: set = set()            # the candidates (numbers) tried with every rule
@@ -188,9 +197,26 @@ class _Planner:
                                                 mode=mode),
                           kind=kind)
 
+    def spend(self, seconds: float) -> None:
+        """``seconds`` of obligations that ended unknown, charged to the running phase."""
+        self.unknown_spent += seconds
+        self.spent[self.phase] += seconds
+
+    def has_phase(self, name: str) -> bool:
+        if name == "generation":
+            return self.generate
+        return any(c.given == (name == "given") for c in self.imp.candidates)
+
     def left(self) -> float:
-        """Seconds of ENTRY_BUDGET not yet spent in obligations that ended unknown."""
-        return ENTRY_BUDGET * self.timeout - self.unknown_spent
+        """Seconds of ENTRY_BUDGET the running phase may still spend in obligations that end
+        unknown: what the later phases (of this entry) have not reserved -- their shares not
+        yet spent -- and at least the phase's own share not yet spent (so that the time-outs
+        of an earlier phase never take a later phase's share)."""
+        names = [name for name, _ in PHASE_SHARES]
+        own = {name: share * self.timeout - self.spent[name] for name, share in PHASE_SHARES}
+        later = names[names.index(self.phase) + 1:]
+        reserved = sum(max(0.0, own[q]) for q in later if self.has_phase(q))
+        return max(own[self.phase], ENTRY_BUDGET * self.timeout - self.unknown_spent - reserved)
 
     def check_task(self, ob: Obligation, limit: float | None = None) -> Task:
         """The task that decides ``ob`` within ``limit`` (default --timeout; a shorter one is
@@ -222,7 +248,7 @@ class _Planner:
             parts = [_result_of(v, t.label) for v, t in zip(values[a:b], tasks[a:b])]
             for r in parts:
                 if r.verdict is Verdict.UNKNOWN:
-                    self.unknown_spent += r.seconds or (limit or self.timeout)
+                    self.spend(r.seconds or (limit or self.timeout))
             results.append(_joined(ob.id, parts))
         return results
 
@@ -273,12 +299,12 @@ class _Planner:
         (out,) = yield [task]
         if isinstance(out, TaskFailed):
             if out.kind == "timeout":
-                self.unknown_spent += task.limit
+                self.spend(task.limit)
             r = _result_of(out, f"{prefix}/{mode.name}/step")
             return _Premise(name, False, False, f"invariance search: {r.reason}",
                             unknown=out.kind == "timeout")
         self.backends_used.update(out["backends"])
-        self.unknown_spent += out["unknown_seconds"]
+        self.spend(out["unknown_seconds"])
         if out["proved"]:
             return _Premise(name, True, method=out["rule"])
         if out["left_at"] is not None:
@@ -311,13 +337,16 @@ class _Planner:
                 parts.append(f"{rule}: {short} {verdict.lower()} ({_last_line(reason)})")
         return "; ".join(parts)
 
-    def candidate(self, cand: Candidate, n: int, deep: bool = False, first_order: bool = True):
+    def candidate(self, cand: Candidate, n: int, deep: bool = False, first_order: bool = True,
+                  phase: str | None = None):
         """Sub-plan: every premise of one candidate (``first_order`` False: its first-order
         premises are known to hold); at first (not ``deep``) each obligation with the short
         limit ``quick`` and the cheap invariance rules only, ``deep``: the full --timeout and
-        every rule (LZZ too).  Returns (ok, [failed _Premise], methods)."""
+        every rule (LZZ too); ``phase`` (PHASE_SHARES) is charged with its time-outs (default:
+        given or guesses).  Returns (ok, [failed _Premise], methods)."""
         imp = self.imp
         limit = self.timeout if deep else self.quick
+        self.phase = phase or ("given" if cand.given else "guesses")
         if deep:
             self.deep.add(n)
         prefix = f"c{n}"
@@ -372,7 +401,7 @@ class _Planner:
         r = _result_of(v, ob.id)
         self.note(r)
         if r.verdict is Verdict.UNKNOWN:
-            self.unknown_spent += r.seconds or self.timeout
+            self.spend(r.seconds or self.timeout)
         return r, what
 
     def short_runs(self):
@@ -434,6 +463,10 @@ class _Planner:
         if not imp.candidates:
             return Outcome(verdict="not_proved", reason="no invariant candidate", **base)
         first = imp.candidates[0]
+        if imp.premises:
+            failed = yield from self.entry_premises(base)
+            if failed is not None:
+                return failed
         (zero, what), first_res = yield from parallel([self.zero_run(),
                                                         self.candidate(first, 1)])
         if zero.verdict is Verdict.REFUTED:
@@ -473,6 +506,24 @@ class _Planner:
             out.reason += f"; {why}"
         return out
 
+    def entry_premises(self, base: dict):
+        """Sub-plan: the entry's own premises (convert.Imported.premises: its divisors are
+        non-zero, reciprocals.py), decided first at the full --timeout; None when all are
+        proved, else the outcome (not proved, or unknown on a time limit): no candidate is
+        proved on an assumed fact."""
+        obs = [self.ob(f"premise/{name}", f, description, f"premise/{name}", "implication")
+               for name, f, description in self.imp.premises]
+        results = yield from self.first_order(obs)
+        for ob, r in zip(obs, results):
+            p = self.premise_from(ob.provenance.premise, r)
+            if not p.ok:
+                detail = f" at {_cex_line(p.cex)}" if p.cex else ""
+                return Outcome(verdict="unknown" if p.unknown else "not_proved",
+                               reason=f"{ob.description}: not shown ({p.reason}){detail}",
+                               premise=p.name, counterexample=p.cex,
+                               backend=self._backend_text(), **base)
+        return None
+
     def _generated(self, tried: list):
         """Sub-plan: no candidate is proved and no counterexample found: an invariant generated
         by prove/invgen.py (generated.py, in a worker, GENERATION_BUDGET x timeout at most, and
@@ -480,6 +531,7 @@ class _Planner:
         checked like every candidate; returns (it when proved -- it joins imp.candidates -- or
         None, why not)."""
         from .generated import generated_candidate
+        self.phase = "generation"
         budget = min(GENERATION_BUDGET * self.timeout, self.left())
         if budget < self.quick:
             self.gave_up.append(f"no invariant generated: {self.unknown_spent:.0f} s of time "
@@ -491,10 +543,10 @@ class _Planner:
         (out,) = yield [task]
         if isinstance(out, TaskFailed):
             if out.kind == "timeout":
-                self.unknown_spent += task.limit
+                self.spend(task.limit)
                 self.gave_up.append("the invariant generator ran out of time")
             return None, f"the invariant generator did not finish ({out.kind})"
-        self.unknown_spent += out.get("unknown_seconds", 0.0)
+        self.spend(out.get("unknown_seconds", 0.0))
         if out.get("cut_short"):         # not every candidate of it was decided: unknown
             self.gave_up.append("the invariant generator was stopped by its time budget")
         elif out.get("unknown_seconds", 0.0) > 0:    # some of its premises hit a time limit
@@ -504,7 +556,8 @@ class _Planner:
         if cand is None:
             return None, f"no invariant generated: {out['reason']}"
         self.imp.candidates.append(cand)
-        res = yield from self.candidate(cand, len(self.imp.candidates), deep=True)
+        res = yield from self.candidate(cand, len(self.imp.candidates), deep=True,
+                                        phase="generation")
         tried.append((cand, res))
         return (cand, "") if res[0] else (None, "the generated invariant is not proved here")
 
@@ -522,6 +575,7 @@ class _Planner:
         for n, cand in enumerate(imp.candidates[1:], start=2):
             if winner is not None:
                 break
+            self.phase = "given" if cand.given else "guesses"
             if self.left() <= 0:
                 self.skipped = imp.candidates[n - 1:]
                 break
@@ -542,6 +596,7 @@ class _Planner:
             if cand.given != given or n in self.deep or not failed or \
                     any(p.definite for p in failed) or not any(p.unknown for p in failed):
                 continue
+            self.phase = "given" if given else "guesses"
             if self.left() <= 0:
                 self.gave_up.append(f"not retried with the full time limit: "
                                     f"{self.unknown_spent:.0f} s of time limits already spent")

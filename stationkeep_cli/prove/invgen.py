@@ -20,7 +20,13 @@ first:
    numeric certificate B rounded to rationals, ``B <= 0`` a candidate like any other -- proved
    exactly or discarded.
 
-Before the stages, ``given`` candidates of the caller (stage "given").
+Before the stages, ``given`` candidates of the caller (stage "given").  Before those, a problem
+made of independent subsystems (components.py: no variable of one in another's field, init,
+domain and post split over them) is generated part by part: the stages on each component's
+sub-problem (smaller: cheaper Darboux searches, LZZ within MAX_LZZ_VARIABLES), the conjunction of
+the parts' invariants then decided against the whole post; when that does not close, the parts'
+conjuncts stay accepted (invariant for the product, components.py says why) and the stages run on
+the whole problem.
 
 The level of a level set: exact where init fixes W's variables (evaluation, also parametric);
 else an upper bound found by in-process queries (backends/queries: models of init & W > c,
@@ -39,7 +45,7 @@ k it is a loop invariant.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Generator, Mapping
 
 import sympy
@@ -48,6 +54,7 @@ from sympy.logic.boolalg import Boolean
 from ..backends.base import Verdict
 from ..obligation import Obligation, Provenance, implication
 from ..spec.formula import to_infix
+from .components import independent_parts
 from .invariance import MAX_DEGREE, ODE, degree_bound, invariance_plan
 from .invariant_candidates import (Guess, Problem, atom_guesses, darboux_guesses,
                                    darboux_results, integral_polynomials, known_atoms,
@@ -63,6 +70,9 @@ CHEAP_METHODS = ("dW", "dI", "darboux", "barrier")
 # LZZ's conditions (Lie chains, Groebner bases) are built in this process, with no deadline:
 # only tried on systems with at most this many state variables and parameters
 MAX_LZZ_VARIABLES = 4
+# a problem of independent parts (components.py): the parts' generations together may use this
+# share of the time left (the rest: the stages on the whole problem)
+PARTS_SHARE = 0.6
 
 
 @dataclass(frozen=True)
@@ -280,9 +290,58 @@ class _Generation:
         self.out.attempts.append(proof)
         return True
 
+    def by_parts(self) -> Generator:
+        """Sub-plan: a problem of independent parts (components.py) generated part by part
+        (each within its share of the time left); returns whether the conjunction of the parts'
+        invariants closes the whole problem.  When it does not, the parts' conjuncts stay
+        accepted (invariant for the product: components.py) for the whole problem's stages."""
+        split = independent_parts(self.problem)
+        if split is None:
+            return False
+        how, parts = split
+        needed = [p for p in parts if p.has_post]
+        end = None if self.deadline is None else \
+            time.monotonic() + PARTS_SHARE * max(0.0, self.deadline - time.monotonic())
+        stages = tuple(s for s in self.stages if s != "given")
+        found, closed = [], []
+        for k, part in enumerate(needed):
+            now = time.monotonic()
+            deadline = None if end is None else now + (end - now) / (len(needed) - k)
+            sub = _Generation(part.problem, self.degree, f"{self.prefix}/part{k + 1}",
+                              self.provenance, deadline, stages, self.darboux_seconds)
+            out = yield from sub.plan()
+            names = ", ".join(str(x) for x in part.variables)
+            self.out.tried += out.tried
+            self.out.passed_init += out.passed_init
+            self.out.notes += [f"part {names}: {n}" for n in out.notes]
+            self.out.attempts += out.attempts
+            offset = self.passes
+            conj = [replace(c, proof_pass=c.proof_pass + offset,
+                            found_by=f"{c.found_by} (for the independent part {names})")
+                    for c in out.conjuncts]
+            self.passes += sub.passes + 1
+            found += conj
+            if out.closed:
+                closed.append(conj)
+                if how == "or":
+                    break
+            elif how == "and":
+                break
+        self.out.notes.append(f"independent parts: {len(parts)} ({how} of their posts), "
+                              f"{len(closed)} of {len(needed)} closed")
+        if closed and (how == "or" or len(closed) == len(needed)):
+            self.accepted = [c for conj in closed for c in conj]
+            if (yield from self.closes()):
+                return True
+        self.accepted = list(found)
+        self.seen |= {normal_form(c.formula) for c in found}
+        return False
+
     def plan(self) -> Generator:
         t0 = time.monotonic()
         run = []
+        if (yield from self.by_parts()):
+            return self.finish(True, ["parts"], t0)
         for stage in self.stages:
             if self.late():
                 self.out.notes.append(f"the time budget ran out before stage {stage}")
