@@ -64,4 +64,37 @@ def cli():
 
 
 def main():  # the console script
-    cli(prog_name="skverify")
+    """Run the command, then end the process at once: the atexit handlers and non-daemon
+    threads are waited for and the output flushed, as at an ordinary exit, but the
+    interpreter does not tear down its modules and objects one by one (sympy's caches and
+    terms: 0.1-0.25 s after a cold ``check`` had printed its report).  Every file is written
+    and closed by then (support.write_atomic, the caches' writes)."""
+    try:
+        cli(prog_name="skverify")
+    except SystemExit as exc:
+        _end(exc.code)
+    _end(0)
+
+
+def _end(code) -> None:
+    import atexit
+    import os
+    import sys
+    import threading
+    if code is None:
+        status = 0
+    elif isinstance(code, int):
+        status = code
+    else:                               # SystemExit("message"): printed, status 1
+        print(code, file=sys.stderr)
+        status = 1
+    for thread in threading.enumerate():
+        if thread is not threading.current_thread() and not thread.daemon:
+            thread.join()
+    atexit._run_exitfuncs()             # what the interpreter runs first at its exit
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):   # a closed pipe: Python's own exit says 120
+            status = status or 120
+    os._exit(status)
