@@ -262,7 +262,7 @@ def _negated_goal(ob: Obligation, ctx, table: dict):
     return z3.Not(goal)
 
 
-_SHARED = threading.local()     # (process id, context, decisions made in it)
+_SHARED = threading.local()     # [process id, context, decisions made in it, its solvers]
 _INHERITED: list = []           # contexts of a parent process (fork), never freed here
 
 
