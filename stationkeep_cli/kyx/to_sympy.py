@@ -35,6 +35,9 @@ from . import ast as A
 __all__ = ["Unsupported", "Definition", "definitions_table", "dl_name", "term_to_sympy",
            "formula_to_sympy", "KYX_MATH", "clear_denominators", "check_divisors", "lattice"]
 
+# abs, min, max: piecewise polynomial (translated only on request: ``piecewise=True``)
+_PIECEWISE = {"abs": sympy.Abs, "min": sympy.Min, "max": sympy.Max}
+
 # the functions of KeYmaera X's kyx.math package (and the legacy built-ins): never polynomial
 KYX_MATH = frozenset({"abs", "min", "max", "sqrt", "div", "exp", "e", "sin", "cos", "pi", "tan",
                       "tanh", "arcsin", "arctan", "ln", "log"})
@@ -75,8 +78,10 @@ def definitions_table(*blocks) -> dict[str, Definition]:
 
 
 class _Translator:
-    def __init__(self, symbols, definitions, strict, polynomial, divisors=None):
+    def __init__(self, symbols, definitions, strict, polynomial, divisors=None,
+                 piecewise=False):
         self.symbols = symbols
+        self.piecewise = piecewise   # abs/min/max as sympy's Abs/Min/Max (kyx/eliminate.py)
         self.divisors = divisors     # a list: every divisor as written (sympy cancels x/x)
         self.definitions = definitions or {}
         self.strict = strict
@@ -135,6 +140,8 @@ class _Translator:
                 return self.expand(d, t.args, "function")
             if not t.args and name in self.symbols:
                 return self.symbols[name]           # a declared constant f()
+            if name in _PIECEWISE and self.piecewise:
+                return self.piecewise_term(name, t.args)
             if name in KYX_MATH:
                 raise Unsupported(f"non-polynomial function {name}")
             if t.args:
@@ -186,6 +193,13 @@ class _Translator:
         if isinstance(t, A.TermHole):
             raise Unsupported("exercise blank in a term")
         raise Unsupported(f"term {type(t).__name__} is not real arithmetic")
+
+    def piecewise_term(self, name: str, args: tuple) -> sympy.Expr:
+        """``abs(a)``, ``min(a, b)``, ``max(a, b)`` as unevaluated Abs, Min, Max."""
+        if len(args) != (1 if name == "abs" else 2):
+            raise Unsupported(f"{name} with {len(args)} arguments")
+        values = [self.term(a) for a in args]
+        return _PIECEWISE[name](*values, evaluate=False)
 
     # -- formulas ------------------------------------------------------------------------
     def formula(self, f) -> Boolean:
@@ -247,19 +261,23 @@ def lattice(cls, args: tuple):
 
 def term_to_sympy(ast, symbols: MutableMapping[str, sympy.Symbol] | None = None, *,
                   definitions: Mapping[str, Definition] | None = None, strict: bool = False,
-                  polynomial: bool = True) -> sympy.Expr:
-    """A dL term -> an exact sympy expression (see the module docstring)."""
+                  polynomial: bool = True, divisors: list | None = None) -> sympy.Expr:
+    """A dL term -> an exact sympy expression (see the module docstring; ``divisors`` as
+    for formula_to_sympy)."""
     return _Translator({} if symbols is None else symbols, definitions, strict,
-                       polynomial).term(ast)
+                       polynomial, divisors).term(ast)
 
 
 def formula_to_sympy(ast, symbols: MutableMapping[str, sympy.Symbol] | None = None, *,
                      definitions: Mapping[str, Definition] | None = None, strict: bool = False,
-                     polynomial: bool = True, divisors: list | None = None) -> Boolean:
+                     polynomial: bool = True, divisors: list | None = None,
+                     piecewise: bool = False) -> Boolean:
     """A first-order dL formula -> an exact sympy Boolean (see the module docstring);
-    ``divisors`` (a list, ``polynomial=False``) gets every non-constant divisor as written."""
+    ``divisors`` (a list, ``polynomial=False``) gets every non-constant divisor as written;
+    ``piecewise``: ``abs``, ``min``, ``max`` become sympy's unevaluated Abs, Min, Max (for
+    kyx/eliminate.py to split) instead of :class:`Unsupported`."""
     return _Translator({} if symbols is None else symbols, definitions, strict,
-                       polynomial, divisors).formula(ast)
+                       polynomial, divisors, piecewise).formula(ast)
 
 
 def _denominator_sign(den, signs: Mapping) -> int | None:

@@ -46,6 +46,7 @@ ODEs, candidates, parameters).
 """
 from __future__ import annotations
 
+import dataclasses
 import re
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -58,7 +59,9 @@ from sympy.logic.boolalg import Boolean
 from ..errors import KyxSyntaxError, Unsupported
 from ..kyx import ast as A
 from ..spec.formula import to_infix
+from ..kyx.eliminate import eliminate_min_max_abs
 from ..kyx.to_sympy import definitions_table, dl_name, formula_to_sympy, lattice, term_to_sympy
+from .reciprocals import Reciprocals
 
 __all__ = ["Mode", "Candidate", "Imported", "Skipped", "convert_entry", "convert_archive",
            "load_archive", "spec_identifier", "tactic_invariants"]
@@ -117,6 +120,9 @@ class Imported:
     notes: list = field(default_factory=list)
     dl_names: dict = field(default_factory=dict)   # sympy symbol -> name in the archive
     sequence: bool = False      # a sequence of ODEs, checked as the loop of them
+    # (name, closed formula, description): must be proved before any candidate counts
+    # (the divisors of the problem are non-zero: reciprocals.py)
+    premises: tuple = ()
 
     @property
     def zero_start(self) -> Boolean:
@@ -436,13 +442,18 @@ class _Translator:
 
     def formula(self, ast, what, polynomial=True):
         """A formula, an :class:`Unsupported` error prefixed with ``what`` (``polynomial=False``:
-        rational terms kept, see to_sympy, their divisors collected)."""
-        return _where(what, formula_to_sympy, ast, self.table, definitions=self.defs,
-                      polynomial=polynomial, divisors=None if polynomial else self.divisors)
+        rational terms kept, see to_sympy, their divisors collected); ``min``, ``max``, ``abs``
+        eliminated by exact case splits (kyx/eliminate.py)."""
+        f = _where(what, formula_to_sympy, ast, self.table, definitions=self.defs,
+                   polynomial=polynomial, divisors=None if polynomial else self.divisors,
+                   piecewise=True)
+        return _where(what, eliminate_min_max_abs, f)
 
-    def term(self, ast, what):
-        """A term, an :class:`Unsupported` error prefixed with ``what``."""
-        return _where(what, term_to_sympy, ast, self.table, definitions=self.defs)
+    def term(self, ast, what, polynomial=True):
+        """A term, an :class:`Unsupported` error prefixed with ``what`` (``polynomial=False``
+        as for :meth:`formula`)."""
+        return _where(what, term_to_sympy, ast, self.table, definitions=self.defs,
+                      polynomial=polynomial, divisors=None if polynomial else self.divisors)
 
 
 @dataclass
@@ -522,12 +533,13 @@ def _read_ode(where: str, guards: list, ode, after: list, tr: _Translator, state
         x = tr.table.get(dl_name(atom.var.name, atom.var.index))
         if x in fld:
             raise Unsupported(f"{where}: two equations for {x.name}'")
-        fld[x] = sympy.expand(tr.term(atom.rhs, f"{where}, right-hand side of {x.name}'"))
+        fld[x] = sympy.expand(tr.term(atom.rhs, f"{where}, right-hand side of {x.name}'",
+                                      polynomial=False))
         if x not in state:
             state.append(x)
-    domain = tr.formula(ode.domain, f"{where}, domain")
-    g = [tr.formula(t, f"{where}, test") for t in guards]
-    t = [tr.formula(t, f"{where}, test") for t in after]
+    domain = tr.formula(ode.domain, f"{where}, domain", polynomial=False)
+    g = [tr.formula(t, f"{where}, test", polynomial=False) for t in guards]
+    t = [tr.formula(t, f"{where}, test", polynomial=False) for t in after]
     cuts = []
     if ode.annotation is not None and ode.annotation.kind == "invariant":
         try:
@@ -662,8 +674,8 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
 
     pres, prog, post_ast = _split_problem(entry.problem)
     notes: list[str] = []
-    pre_parts = [tr.formula(p, "precondition") for p in pres]
-    post = tr.formula(post_ast, "postcondition")
+    pre_parts = [tr.formula(p, "precondition", polynomial=False) for p in pres]
+    post = tr.formula(post_ast, "postcondition", polynomial=False)
     shape = _program_shape(A.expand_if(_expand_programs(prog, progs)), notes)
     loop = shape.loop
 
@@ -683,6 +695,9 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
     else:
         modes = _loop_modes(modes_data, state, shape.sequence, notes)
     pre = lattice(sympy.And, tuple(pre_parts))
+    premises = ()
+    if tr.divisors:
+        pre, post, modes, premises = _reciprocals(tr, pre, post, modes, state, notes)
 
     candidates = _candidates(entry, tr, shape, modes_data[0][4] if not loop else [], modes,
                              pre, post, notes)
@@ -698,7 +713,44 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
     return Imported(entry=entry.name, index=index, kind=entry.kind, file=file, spec_name=name,
                     loop=loop, sequence=shape.sequence, state=tuple(state), params=params,
                     pre=pre, post=post, facts=facts, modes=modes, candidates=candidates,
-                    notes=notes, dl_names=dl_names)
+                    notes=notes, dl_names=dl_names, premises=premises)
+
+
+def _reciprocals(tr: _Translator, pre, post, modes: tuple, state: list, notes: list):
+    """The entry with its divisions by constants of the ODE replaced by reciprocal
+    parameters (reciprocals.py) -> (pre with their facts, post, modes, (the premise,))."""
+    rec = Reciprocals(tr.table, set(state))
+    premise = rec.premise(tr.divisors, _conjuncts(pre))
+    pre = rec.formula(pre, "precondition")
+    post = rec.formula(post, "postcondition")
+    modes = tuple(dataclasses.replace(
+        m, field={x: rec.term(e, f"right-hand side of {x.name}'") for x, e in m.field.items()},
+        domain=rec.formula(m.domain, "domain"),
+        guards=tuple(rec.formula(g, "test") for g in m.guards),
+        after=tuple(rec.formula(g, "test") for g in m.after)) for m in modes)
+    facts = rec.facts()
+    pre = lattice(sympy.And, tuple(_conjuncts(pre)) + tuple(facts))
+    shown = ", ".join(f"{d.name} = 1/{f}" for f, d in rec.of.items())
+    notes.append(f"Divisions by constants of the ODE are multiplied out: {shown} (the facts "
+                 f"join the precondition; proved only with the premise that the divisors are "
+                 f"non-zero).")
+    qs = ", ".join(to_infix(q) for q in rec.divisors)
+    return pre, post, modes, (("divisors", premise,
+                               f"the precondition shows every divisor non-zero: {qs}"),)
+
+
+def _box_if_signs_fixed(imp: Imported, entry: A.Entry, shared):
+    """An entry with reciprocals (its divisors non-zero only by a premise) as the box-fragment
+    problem instead when that one is made: the precondition fixes every divisor's sign and the
+    divisions are multiplied out (as before reciprocals were made: no verdict changes)."""
+    try:
+        box = convert_box_entry(entry, index=imp.index, file=imp.file, shared=shared,
+                                why_not_spec="divisions multiplied out by the signs the "
+                                             "precondition fixes")
+    except Unsupported:
+        return imp
+    box.spec_name = imp.spec_name
+    return box
 
 
 def load_archive(text: str, file: str | None = None):
@@ -733,7 +785,8 @@ def convert_archive(text: str, file: str | None = None) -> list:
             out.append(Skipped(e.entry, i, f"does not parse: {e}", verdict="error"))
             continue
         try:
-            out.append(convert_entry(e, index=i, file=file, shared=shared, used_names=used))
+            imp = convert_entry(e, index=i, file=file, shared=shared, used_names=used)
+            out.append(_box_if_signs_fixed(imp, e, shared) if imp.premises else imp)
         except Unsupported as exc:
             try:
                 out.append(convert_box_entry(e, index=i, file=file, shared=shared,
