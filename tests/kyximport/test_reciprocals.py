@@ -1,0 +1,110 @@
+"""Division by a constant of the ODE (kyximport/reciprocals.py): a reciprocal parameter with
+its fact, proved only with the premise that the divisors are non-zero."""
+from __future__ import annotations
+
+import sympy
+
+from stationkeep_cli.kyximport.check import check_imported
+from stationkeep_cli.kyximport.convert import BoxProblem, Imported, Skipped, convert_archive
+
+ARCHIVE = r"""
+ArchiveEntry "true: a spring of mass m"
+Definitions Real m; Real k; End.
+ProgramVariables Real x; Real v; End.
+Problem m >= 1 & k >= 1 & x = 1 & v = 0 ->
+  [{x' = v, v' = -k/m*x}@invariant(k*x^2 + m*v^2 <= k)] k*x^2 + m*v^2 <= k
+End.
+End.
+
+ArchiveEntry "false: the spring swings past 1/2"
+Definitions Real m; End.
+ProgramVariables Real x; Real v; End.
+Problem m >= 1 & x = 0 & v = 1 -> [{x' = v, v' = -x/m}] x <= 1/2
+End.
+End.
+
+ArchiveEntry "not proved: the divisor may be 0"
+Definitions Real m; End.
+ProgramVariables Real x; End.
+Problem m >= 0 & x = 0 -> [{x' = 1/m}] x >= 0
+End.
+End.
+
+ArchiveEntry "not proved: c/c is 1 only where c is not 0"
+Definitions Real c; End.
+ProgramVariables Real x; End.
+Problem c^2 <= 1 & x = 0 -> [{x' = 1}] x*c/c >= 0
+End.
+End.
+
+ArchiveEntry "true: a division in the precondition, a square divisor"
+Definitions Real r; End.
+ProgramVariables Real x; Real a; End.
+Problem r = 2 & a = 8/r^2 & x = 0 -> [{x' = a/r^2 & x <= 1}] (x >= 0 & a = 2)
+End.
+End.
+
+ArchiveEntry "unsupported: the ODE changes the divisor"
+ProgramVariables Real x; Real z; End.
+Problem x = 1 & z = 1 -> [{x' = 1/z, z' = 1}] x >= 1
+End.
+End.
+
+ArchiveEntry "true: max in the precondition and the postcondition"
+Definitions import kyx.math.max; import kyx.math.abs; End.
+ProgramVariables Real x; Real m; End.
+Problem m = max(3, 5) & x = m -> [{x' = -x}] (abs(x) <= 5 & max(x, 0) >= 0)
+End.
+End.
+
+ArchiveEntry "false: max in the postcondition"
+Definitions import kyx.math.max; End.
+ProgramVariables Real x; End.
+Problem x = 0 -> [{x' = 1 & x <= 2}] max(x, 1) <= 3/2
+End.
+End.
+"""
+
+
+def _items():
+    return {it.entry: it for it in convert_archive(ARCHIVE, "r.kyx")}
+
+
+def test_conversion_makes_reciprocals_with_facts_and_a_premise():
+    items = _items()
+    spring = items["true: a spring of mass m"]
+    assert isinstance(spring, Imported)
+    (name, premise, _), = spring.premises
+    m = next(s for s in spring.params if s.name == "m")
+    d = next(s for s in spring.params if s.name == "recip_m")
+    assert sympy.Eq(m * d, 1) in spring.pre.args and sympy.Eq(m * d, 1) in spring.facts.args
+    assert premise.args[1] == sympy.Ne(m, 0)
+    assert all(e.is_polynomial() for e in spring.modes[0].field.values())
+    assert spring.dl_names[d] == "(1/m)"
+    assert isinstance(items["unsupported: the ODE changes the divisor"], Skipped)
+    assert "division by the non-constant term z" in items[
+        "unsupported: the ODE changes the divisor"].reason
+    # a divisor whose sign the precondition fixes (B > 0) stays a box problem, as before
+    box = convert_archive(r"""ArchiveEntry "b"
+Definitions Real B; End. ProgramVariables Real x, v; End.
+Problem v >= 0 & B > 0 & x + v^2/(2*B) <= 10 -> [{x' = v, v' = -B & v >= 0}] x <= 10 End.
+End.""", "b.kyx")
+    assert isinstance(box[0], BoxProblem)
+
+
+def test_verdicts_never_rest_on_an_assumed_divisor():
+    out, interrupted = check_imported(convert_archive(ARCHIVE, "r.kyx"), jobs=1, timeout=5)
+    assert not interrupted
+    v = {o.entry: o for o in out}
+    for name in ["true: a spring of mass m",
+                 "true: a division in the precondition, a square divisor",
+                 "true: max in the precondition and the postcondition"]:
+        assert v[name].verdict == "proved", (name, v[name].reason)
+    assert v["false: the spring swings past 1/2"].verdict in ("false", "not_proved", "unknown")
+    assert v["false: max in the postcondition"].verdict in ("false", "not_proved", "unknown")
+    for name in ["not proved: the divisor may be 0",
+                 "not proved: c/c is 1 only where c is not 0"]:
+        assert v[name].verdict == "not_proved", (name, v[name].reason)
+        assert "divisor non-zero" in v[name].reason
+        assert sympy.Rational(v[name].counterexample["c" if "c/c" in name else "m"]) == 0
+    assert v["unsupported: the ODE changes the divisor"].verdict == "unsupported"
