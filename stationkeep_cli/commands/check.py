@@ -91,14 +91,16 @@ def check(spec, as_json, junit, timeout, backend, jobs, no_cache, only, verbose,
         if memo_key and _replay(memo_key, junit):
             return
 
-    from ..prove.plans import drive
-    from ..prove.spec_claims import claim_ids, interrupted_claims, model_plan, select
-    from ..report import exit_code, render_json, render_junit, render_text
-
     model = load_model(spec)
     if not model.safety and "reachability" not in (model.spec.data or {}):
         raise SpecError("nothing to check: the spec has no 'safety:' and no 'reachability:' "
                         "block", file=model.source, line=1)
+    if not only and not falsify_n:   # the longest part: started before the imports below
+        from ..prove.reach_build import start_build
+        start_build(model)
+    from ..prove.plans import drive
+    from ..prove.spec_claims import claim_ids, interrupted_claims, model_plan, select
+    from ..report import exit_code, render_json, render_junit, render_text
     if only and not select(model, tuple(only)):
         raise SpecError(f"--only {' '.join(only)}: no claim matches (the claims are: "
                         f"{', '.join(claim_ids(model))})", file=model.source)

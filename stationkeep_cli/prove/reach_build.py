@@ -29,7 +29,8 @@ from typing import Generator
 from ..errors import Unsupported
 from ..spec.model import HybridModel
 
-__all__ = ["built_reach", "ReachBuild", "ReachChild", "background_build", "reach_plan"]
+__all__ = ["built_reach", "ReachBuild", "ReachChild", "background_build", "start_build",
+           "reach_plan"]
 
 _REACH: dict = {}      # id(model) -> (weak reference to the model, (obligations, theorems))
 
@@ -202,7 +203,7 @@ class ReachChild:
         """End the child and its tree (its Darboux children); idempotent.  SIGTERM first: the
         child kills and reaps its children, then exits (killed from here, they would be left
         as zombies for init to collect); its whole tree is killed if it has not exited within
-        0.2 s."""
+        0.5 s (it takes milliseconds, more on a loaded machine)."""
         import os
         import signal
         import time
@@ -215,7 +216,7 @@ class ReachChild:
             os.kill(self.pid, signal.SIGTERM)
         except ProcessLookupError:
             pass
-        deadline = time.monotonic() + 0.2
+        deadline = time.monotonic() + 0.5
         while os.waitpid(self.pid, os.WNOHANG)[0] == 0:
             if time.monotonic() > deadline:
                 procs.kill_tree(self.pid)
@@ -297,13 +298,41 @@ def _send(fd: int, frame) -> None:  # pragma: no cover - runs in the child
 def background_build(model: HybridModel, only: tuple) -> ReachChild | ReachBuild | None:
     """A child process (where the system forks; else a thread) building the reachability
     obligations, when the whole spec is checked and they are not built yet (with ``--only``
-    they are built first, to select the claims)."""
+    they are built first, to select the claims); the one ``start_build`` started, if any."""
+    early = _EARLY.pop(id(model), None)
+    if early is not None and early[0]() is model:
+        return early[1]
     hit = _REACH.get(id(model))
     if only or "reachability" not in (model.spec.data or {}) or (
             hit is not None and hit[0]() is model):
         return None
     import os
     return ReachChild(model) if hasattr(os, "fork") else ReachBuild(model)
+
+
+_EARLY: dict = {}     # id(model) -> (weak reference to the model, its build): start_build
+
+
+def start_build(model: HybridModel) -> None:
+    """Start the whole spec's build now, before the proof search's own imports and workers
+    (``check``: the build is the longest part of a cold run, so it starts as soon as the model
+    is loaded); ``model_plan`` takes it over (``background_build``).  One not taken over by
+    the end of the process is stopped then (an error or Ctrl-C before the proof search)."""
+    import atexit
+    import weakref
+    if id(model) in _EARLY:
+        return
+    build = background_build(model, ())
+    if build is not None:
+        if not _EARLY:
+            atexit.register(_stop_early_builds)
+        _EARLY[id(model)] = (weakref.ref(model), build)
+
+
+def _stop_early_builds() -> None:
+    for _ref, build in list(_EARLY.values()):
+        build.stop()
+    _EARLY.clear()
 
 
 def reach_plan(model: HybridModel, wanted: set, build) -> Generator:

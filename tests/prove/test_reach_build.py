@@ -68,3 +68,28 @@ def test_a_stopped_child_leaves_no_process():
     assert not [p for p in tree if os.path.exists(f"/proc/{p}")]   # not even zombies
     with pytest.raises(ChildProcessError):
         os.waitpid(child.pid, os.WNOHANG)
+
+
+def test_a_build_started_early_is_the_plans_and_one_left_is_stopped_at_exit(tmp_path):
+    from stationkeep_cli.prove.reach_build import background_build, start_build
+    model = _model()
+    start_build(model)
+    build = background_build(model, ())          # model_plan takes the started build over
+    assert isinstance(build, ReachChild) and background_build(model, ()) is not build
+    assert build.result()[0] == built_reach(_model())[0]
+    # one never taken over (an error, Ctrl-C before the proof search) ends with the process
+    code = ("import sys; sys.path.insert(0, sys.argv[1]); from cases import BLOWUP; "
+            "from stationkeep_cli.spec.loader import load_spec_text; "
+            "from stationkeep_cli.spec.model import build_model; "
+            "from stationkeep_cli.prove.reach_build import start_build, background_build; "
+            "from spectext import default_text; "
+            "m = build_model(load_spec_text(default_text(), 's.yaml')); start_build(m); "
+            "print(background_build.__globals__['_EARLY'][id(m)][1].pid, flush=True)")
+    import subprocess
+    import sys
+    tests = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    out = subprocess.run([sys.executable, "-c", code, tests], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0, out.stderr
+    pid = int(out.stdout.split()[0])
+    assert not os.path.exists(f"/proc/{pid}")
