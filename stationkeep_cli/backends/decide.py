@@ -75,6 +75,7 @@ import sympy
 from ..obligation import Obligation, Provenance
 from ..resources import cache_directory
 from .base import Result, Verdict, exact_sign, Undecided, falsifies
+from .intervals import INTERVAL_SHARE, decide_on_boxes
 from . import procs, wire
 from .procs import Child, become_subreaper, fork, kill_descendants, kill_tree
 from .simplify import (REVERSED, Simplifier, simplified_parts, simplify, split,  # noqa: F401
@@ -1130,6 +1131,13 @@ def _race_parts(task: _Task, keyed: list, part_results: list):
             part_results.append(Result(ob.id, "+".join(_racers(p, choice, names)),
                                        Verdict.UNKNOWN, None, "time limit"))
             break
+        if choice in ("auto", "z3"):
+            answer, boxed = _interval_part(task, p, key, order)
+            if answer is not None:
+                return answer
+            if boxed is not None:
+                part_results.append(boxed)
+                continue
         results = _head_start(pob, names, choice, task.deadline)   # z3 is never left out
         if results is None or results[0].verdict is Verdict.UNKNOWN:
             answer = _sample_parts(task, [(p, key, order)], FIRST_POINTS, MAX_POINTS)
@@ -1152,6 +1160,32 @@ def _race_parts(task: _Task, keyed: list, part_results: list):
             _store(task.cache, key, order, "proved", r.backend, r.reason)
         part_results.append(r)
     return None
+
+
+def _interval_part(task: _Task, p, key, order) -> tuple:
+    """Branch and prune with exact interval arithmetic (``intervals``) on a part whose
+    counterexamples lie in a bounded box, for at most ``INTERVAL_SHARE`` of the time left:
+    (a refuting answer or None, the part's PROVED result or None)."""
+    left = task.deadline - time.monotonic()
+    if left <= 0.05:
+        return None, None
+    try:
+        a = decide_on_boxes(p, deadline=time.monotonic() + INTERVAL_SHARE * left)
+    except (ValueError, TypeError, ZeroDivisionError, RecursionError):
+        a = None
+    if a is None or a.verdict == "unknown":
+        return None, None
+    if a.verdict == "proved":
+        if key:
+            _store(task.cache, key, order, "proved", "intervals", a.reason)
+        return None, Result(task.ob.id, "intervals", Verdict.PROVED, None, a.reason)
+    cex = _fill(task.ob, a.point)
+    if falsifies(task.ob, cex) is not True:
+        return None, None
+    reason = a.reason + " (re-checked exactly)"
+    if key:
+        _store(task.cache, key, order, "refuted", "intervals", reason, cex)
+    return task.done(Verdict.REFUTED, "intervals", cex, reason), None
 
 
 def _combined_answer(task: _Task, part_results: list) -> tuple:

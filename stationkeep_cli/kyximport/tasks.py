@@ -76,6 +76,9 @@ def _discharge(ob: Obligation, backend: str, timeout: float) -> Result:
     if known is not None:
         return replace(known, obligation_id=ob.id, seconds=0.0, cached=True)
     r = exactly_true(ob, expand=True) or _simplified_true(ob)
+    if r is None and backend == "z3":          # as the decider does (auto, z3): bounded parts
+        from ..backends.intervals import proved_on_boxes
+        r = proved_on_boxes(ob, timeout, _SIMPLIFIER[0] if _SIMPLIFIER else None)
     if r is None:
         r = combine(ob, [b.check(ob, timeout) for b in _backends(backend)])
     if r.verdict in (Verdict.PROVED, Verdict.REFUTED):

@@ -1,0 +1,513 @@
+"""Formulas over bounded sets decided by branch and prune with exact interval arithmetic.
+
+A part of a decision (``decide``) is a formula ``F`` in negation normal form, atoms ``p ~ 0``
+with ``p`` an expanded polynomial with rational coefficients -- typically ``!H1 | ... | C``,
+from ``H1 & ... -> C``.  Its counterexamples lie in the set where every top-level disjunct of
+``F`` is false.  When those negated disjuncts bound every variable -- a bound ``x >= a``,
+``x <= b`` (an affine atom in one variable), an ellipsoid ``(x-c)^T A (x-c) <= r`` with ``A``
+positive definite (a quadratic atom: ``|x_i - c_i| <= sqrt(r (A^-1)_ii)``, rounded up to a
+rational), or a sum of positive multiples of even powers of affine terms in one variable
+each, read off the formula as written (``(x-9)^2 + (y-20)^20 <= 4``: each power is at most the
+bound minus the others' least values) -- ``F`` holds everywhere iff it holds on that box, which
+is decided by the method of Moore, Kearfott & Cloud, *Introduction to Interval Analysis* (SIAM,
+2009), ch. 5 and 8 (branch and bound; the centred form, their sec. 6.4):
+
+- each atom's polynomial is kept in the box's normalised coordinates, ``q(u) = p(c + r u)`` on
+  ``u in [-1, 1]^n`` (times a positive integer: only signs matter, so the coefficients stay
+  integers), whose range lies in ``q(0) + sum of [-|a|, |a|]`` over its other terms ``a u^e``
+  (``[min(0, a), max(0, a)]`` when every exponent of ``e`` is even) -- a Taylor form around the
+  centre, exact in integers, whose overestimation shrinks with the square of the width;
+- a box where the formula is certainly true (Kleene's three-valued logic over the atoms'
+  ranges: a hypothesis certainly false, or the conclusion certainly true) is closed; atoms
+  decided on a box are dropped from its sub-boxes; otherwise the box is halved in the variable
+  that carries most of the undecided atoms' uncertainty (a float guide only), the halves
+  computed from the parent's polynomials by the substitution ``u_i -> (+-1 + u_i)/2``;
+- PROVED when every box is closed; never refuted from ranges: a counterexample is a box's
+  centre where the formula is exactly false (its value there is the constant term, so this
+  check is free), returned for the caller's exact re-check; UNKNOWN at the box budget or the
+  deadline.
+
+Not applicable (``None``) when some variable is not bounded, or an atom is not a polynomial
+with rational coefficients.  Exact arithmetic only: Python integers and fractions.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from fractions import Fraction
+
+import sympy
+
+__all__ = ["IntervalAnswer", "decide_on_boxes", "proved_on_boxes", "bounding_box", "MAX_BOXES",
+           "MAX_DEPTH", "INTERVAL_SHARE"]
+
+MAX_BOXES = 20000          # boxes examined at most, then UNKNOWN
+INTERVAL_SHARE = 0.5       # of an obligation's time limit, at most, in ``proved_on_boxes``
+MAX_DEPTH = 24             # halvings of one variable at most (a box that small undecided:
+                           # no margin there, e.g. the conclusion touches the hypothesis)
+_SQRT_BITS = 24            # rational upper bounds of square roots: to 2^-24 (relative)
+_REL = sympy.core.relational.Relational
+_NEGATED = {"<": ">=", "<=": ">", ">": "<=", ">=": "<", "==": "!=", "!=": "=="}
+
+
+@dataclass(frozen=True)
+class IntervalAnswer:
+    """``verdict``: "proved", "counterexample" (``point``: name -> sympy Rational, to be
+    re-checked exactly by the caller) or "unknown"; ``boxes``: the boxes examined."""
+
+    verdict: str
+    reason: str
+    point: dict | None = None
+    boxes: int = 0
+
+
+# ---------------------------------------------------------------------------------------
+# polynomials: {exponents: int}, integers only (a positive factor is irrelevant to signs)
+# ---------------------------------------------------------------------------------------
+
+def _integer_poly(p, syms) -> dict | None:
+    """p (expanded, rational coefficients) -> integer coefficients times a positive number."""
+    try:
+        poly = sympy.Poly(p, *syms)
+    except (sympy.PolynomialError, sympy.GeneratorsNeeded, ValueError, TypeError):
+        return None
+    if poly.domain not in (sympy.ZZ, sympy.QQ):
+        return None
+    terms = [(m, Fraction(int(c.p), int(c.q))) for m, c in poly.terms()]
+    den = 1
+    for _, c in terms:
+        den = den * c.denominator // math.gcd(den, c.denominator)
+    return _reduced({m: int(c * den) for m, c in terms if c})
+
+
+def _reduced(q: dict) -> dict:
+    """q divided by the gcd of its coefficients (a positive factor)."""
+    g = 0
+    for c in q.values():
+        g = math.gcd(g, c)
+        if g == 1:
+            return q
+    return {m: c // g for m, c in q.items()} if g > 1 else q
+
+
+def _substituted(q: dict, i: int, a: int, b: int, d: int) -> dict:
+    """q with ``u_i -> (a + b u_i) / d`` (d > 0), times ``d ** deg_i(q)``."""
+    top = max((m[i] for m in q), default=0)
+    if top == 0:
+        return q
+    out: dict = {}
+    for m, c in q.items():
+        k = m[i]
+        scale = c * d ** (top - k)
+        binom = 1
+        for j in range(k + 1):               # (a + b u)^k = sum C(k,j) a^(k-j) b^j u^j
+            t = scale * binom * a ** (k - j) * b ** j
+            if t:
+                e = m[:i] + (j,) + m[i + 1:]
+                out[e] = out.get(e, 0) + t
+            binom = binom * (k - j) // (j + 1)
+    return _reduced({m: c for m, c in out.items() if c})
+
+
+def _range(q: dict, zero: tuple) -> tuple:
+    """An enclosure [lo, hi] of q on [-1, 1]^n (scaled like q)."""
+    c0 = q.get(zero, 0)
+    lo = hi = c0
+    for m, c in q.items():
+        if m == zero:
+            continue
+        if all(k % 2 == 0 for k in m):
+            if c > 0:
+                hi += c
+            else:
+                lo += c
+        else:
+            hi += abs(c)
+            lo -= abs(c)
+    return lo, hi
+
+
+_SURE = {"<=": lambda lo, hi: (hi <= 0, lo > 0), "<": lambda lo, hi: (hi < 0, lo >= 0),
+         ">=": lambda lo, hi: (lo >= 0, hi < 0), ">": lambda lo, hi: (lo > 0, hi <= 0),
+         "==": lambda lo, hi: (lo == hi == 0, lo > 0 or hi < 0),
+         "!=": lambda lo, hi: (lo > 0 or hi < 0, lo == hi == 0)}
+_HOLDS = {"<=": lambda v: v <= 0, "<": lambda v: v < 0, ">=": lambda v: v >= 0,
+          ">": lambda v: v > 0, "==": lambda v: v == 0, "!=": lambda v: v != 0}
+
+
+# ---------------------------------------------------------------------------------------
+# the bounding box of the counterexamples: from the negated top-level disjuncts
+# ---------------------------------------------------------------------------------------
+
+def _root_up(v: Fraction, k: int) -> Fraction:
+    """A rational upper bound of ``v ** (1/k)`` (v >= 0), to about 2^-_SQRT_BITS relative."""
+    if v <= 0:
+        return Fraction(0)
+    scale = 1 << _SQRT_BITS
+    n = v.numerator * v.denominator ** (k - 1) * scale ** k     # root(n) / (den * scale)
+    s = 1 << ((n.bit_length() + k - 1) // k)                    # s^k >= n
+    while True:                                                 # Newton, from above
+        t = ((k - 1) * s + n // s ** (k - 1)) // k
+        if t >= s:
+            break
+        s = t
+    while s ** k < n:
+        s += 1
+    return Fraction(s, v.denominator * scale)
+
+
+def _fraction_terms(p, syms) -> dict | None:
+    try:
+        poly = sympy.Poly(p, *syms)
+    except (sympy.PolynomialError, sympy.GeneratorsNeeded, ValueError, TypeError):
+        return None
+    if poly.domain not in (sympy.ZZ, sympy.QQ):
+        return None
+    return {m: Fraction(int(c.p), int(c.q)) for m, c in poly.terms() if c}
+
+
+def _affine_bounds(t: dict, op: str, n: int) -> dict:
+    """``a x_i + k op 0`` -> {i: (lo, hi)} (None: no bound on that side)."""
+    lin = [m for m in t if sum(m) == 1]
+    if len(lin) != 1 or any(sum(m) > 1 for m in t):
+        return {}
+    m = lin[0]
+    i, a = m.index(1), t[m]
+    x = -t.get((0,) * n, Fraction(0)) / a
+    below = op in ("<", "<=") if a > 0 else op in (">", ">=")     # a x <= -k: x <= x0
+    if op == "==":
+        return {i: (x, x)}
+    if op == "!=":
+        return {}
+    return {i: (None, x) if below else (x, None)}
+
+
+def _upper_forms(t: dict, op: str) -> list:
+    """The polynomials ``s`` with ``s <= 0`` on the set ``p op 0``."""
+    neg = {m: -c for m, c in t.items()}
+    return {"<": [t], "<=": [t], ">": [neg], ">=": [neg], "==": [t, neg]}.get(op, [])
+
+
+def _ellipsoid_bounds(s: dict, n: int) -> dict:
+    """``s <= 0`` with ``s`` quadratic, its form positive definite: {i: (lo, hi)}."""
+    if any(sum(m) > 2 for m in s):
+        return {}
+    vs = sorted({i for m in s for i in range(n) if m[i]})
+    if not vs or any(sum(m) == 2 and not all(i in vs for i in range(n) if m[i]) for m in s):
+        return {}
+    k = len(vs)
+    a = [[Fraction(0)] * k for _ in range(k)]
+    b = [Fraction(0)] * k
+    for m, c in s.items():
+        idx = [j for j, v in enumerate(vs) for _ in range(m[v])]
+        if len(idx) == 2:
+            p, q = idx
+            if p == q:
+                a[p][p] += c
+            else:
+                a[p][q] += c / 2
+                a[q][p] += c / 2
+        elif len(idx) == 1:
+            b[idx[0]] += c
+    inv = _inverse_if_positive_definite(a)
+    if inv is None:
+        return {}
+    centre = [-sum(inv[r][j] * b[j] for j in range(k)) / 2 for r in range(k)]
+    point = [Fraction(0)] * n
+    for j, v in enumerate(vs):
+        point[v] = centre[j]
+    room = -_value(s, point)                     # (x-c)^T A (x-c) <= room
+    out = {}
+    for j, v in enumerate(vs):
+        r = _root_up(max(room, Fraction(0)) * inv[j][j], 2)
+        out[v] = (centre[j] - r, centre[j] + r)
+    return out
+
+
+def _inverse_if_positive_definite(a: list) -> list | None:
+    """The inverse of the symmetric matrix ``a`` when it is positive definite (Gauss-Jordan
+    without row exchanges: every pivot positive), else None."""
+    k = len(a)
+    m = [row[:] + [Fraction(int(r == c)) for c in range(k)] for r, row in enumerate(a)]
+    for c in range(k):
+        if m[c][c] <= 0:
+            return None
+        piv = m[c][c]
+        m[c] = [v / piv for v in m[c]]
+        for r in range(k):
+            if r != c and m[r][c]:
+                f = m[r][c]
+                m[r] = [v - f * w for v, w in zip(m[r], m[c])]
+    return [row[k:] for row in m]
+
+
+def _power_sum_bounds(s: dict, n: int) -> dict:
+    """``s <= 0`` with ``s = K + sum_i a_i (x_i - c_i)^(2 m_i)``, ``a_i > 0`` (expanded or not):
+    ``|x_i - c_i| <= ((-K) / a_i)^(1 / 2 m_i)``."""
+    groups: dict = {}
+    const = Fraction(0)
+    for m, c in s.items():
+        vs = [i for i in range(n) if m[i]]
+        if len(vs) > 1:
+            return {}
+        if not vs:
+            const += c
+        else:
+            groups.setdefault(vs[0], {})[m[vs[0]]] = c
+    shape = {}
+    for i, g in groups.items():
+        d = max(g)
+        lead = g[d]
+        if d % 2 or lead <= 0:
+            return {}
+        c = -g.get(d - 1, Fraction(0)) / (d * lead)
+        binom = 1
+        for j in range(d, 0, -1):            # lead * (x - c)^d, coefficient of x^j
+            if g.get(j, Fraction(0)) != lead * binom * (-c) ** (d - j):
+                return {}
+            binom = binom * j // (d - j + 1)
+        const += g.get(0, Fraction(0)) - lead * (-c) ** d
+        shape[i] = (c, lead, d)
+    out = {}
+    for i, (c, lead, d) in shape.items():
+        r = _root_up(max(-const / lead, Fraction(0)), d)
+        out[i] = (c - r, c + r)
+    return out
+
+
+def _value(t: dict, point: list) -> Fraction:
+    total = Fraction(0)
+    for m, c in t.items():
+        v = c
+        for x, k in zip(point, m):
+            if k:
+                v *= x ** k
+        total += v
+    return total
+
+
+def _intersect(box: dict, bounds: dict) -> None:
+    for i, (lo, hi) in bounds.items():
+        old_lo, old_hi = box.get(i, (None, None))
+        if lo is not None and (old_lo is None or lo > old_lo):
+            old_lo = lo
+        if hi is not None and (old_hi is None or hi < old_hi):
+            old_hi = hi
+        box[i] = (old_lo, old_hi)
+
+
+def bounding_box(f, syms: list) -> list | None:
+    """[(lo, hi)] per symbol (Fractions): a box that holds every point where ``f`` (NNF) is
+    false, read off its negated top-level disjuncts; None when some symbol is not bounded."""
+    n = len(syms)
+    box: dict = {}
+    for a in (f.args if isinstance(f, sympy.Or) else (f,)):
+        if not isinstance(a, _REL):
+            continue
+        t = _fraction_terms(a.lhs - a.rhs, syms)
+        if t is None:
+            continue
+        op = _NEGATED[a.rel_op]
+        _intersect(box, _affine_bounds(t, op, n))
+        for s in _upper_forms(t, op):
+            _intersect(box, _power_sum_bounds(s, n))
+            _intersect(box, _ellipsoid_bounds(s, n))
+    out = []
+    for i in range(n):
+        lo, hi = box.get(i, (None, None))
+        if lo is None or hi is None:
+            return None
+        out.append((lo, max(lo, hi)))
+    return out
+
+
+def _dyadic_outward(lo: Fraction, hi: Fraction) -> tuple:
+    """[lo, hi] widened to end points on a dyadic grid (smaller numbers in the search)."""
+    w = hi - lo
+    if w == 0:
+        return lo, hi
+    e = w.numerator.bit_length() - w.denominator.bit_length() - 20
+    g = Fraction(2) ** e
+    return math.floor(lo / g) * g, math.ceil(hi / g) * g
+
+
+# ---------------------------------------------------------------------------------------
+# the formula over the atoms, and the search
+# ---------------------------------------------------------------------------------------
+
+class _NotPolynomial(Exception):
+    pass
+
+
+def _tree(f, syms, atoms: list, index: dict):
+    """f (NNF) -> True / False / ("atom", i) / ("and" | "or", children); atoms: [(op, q)]."""
+    if f is sympy.true or f is sympy.false:
+        return f is sympy.true
+    if isinstance(f, _REL):
+        i = index.get(f)
+        if i is None:
+            q = _integer_poly(f.lhs - f.rhs, syms)
+            if q is None:
+                raise _NotPolynomial
+            i = index[f] = len(atoms)
+            atoms.append((f.rel_op, q))
+        return ("atom", i)
+    if isinstance(f, (sympy.And, sympy.Or)):
+        return ("and" if isinstance(f, sympy.And) else "or",
+                tuple(_tree(a, syms, atoms, index) for a in f.args))
+    raise _NotPolynomial
+
+
+def _residual(node, verdicts: dict):
+    """The node with the atoms decided on a box (``verdicts``) replaced by their values."""
+    if node is True or node is False:
+        return node
+    if node[0] == "atom":
+        v = verdicts.get(node[1])
+        return node if v is None else v
+    conj = node[0] == "and"
+    kept = []
+    for s in node[1]:
+        r = _residual(s, verdicts)
+        if r is (not conj):
+            return r
+        if r is not conj:
+            kept.append(r)
+    if not kept:
+        return conj
+    return kept[0] if len(kept) == 1 else (node[0], tuple(kept))
+
+
+def _atoms_of(node, out: set) -> set:
+    if node[0] == "atom":
+        out.add(node[1])
+    else:
+        for s in node[1]:
+            _atoms_of(s, out)
+    return out
+
+
+def _at_centre(node, polys: dict, ops: list, zero: tuple) -> bool:
+    """The node's exact value at the box's centre (u = 0: each atom's constant term)."""
+    if node[0] == "atom":
+        return _HOLDS[ops[node[1]]](polys[node[1]].get(zero, 0))
+    values = (_at_centre(s, polys, ops, zero) for s in node[1])
+    return all(values) if node[0] == "and" else any(values)
+
+
+def _split_variable(polys: dict, radius: list, zero: tuple, least: list) -> int | None:
+    """The variable that carries most of the undecided atoms' uncertainty (floats: a guide),
+    among those whose radius is still above ``least``; None when there is none."""
+    weight = [0.0] * len(radius)
+    for q in polys.values():
+        total = sum(abs(c) for m, c in q.items() if m != zero)
+        if not total:
+            continue
+        for i in range(len(radius)):
+            part = sum(abs(c) * m[i] for m, c in q.items() if m[i])
+            weight[i] += part / total
+    choices = [i for i in range(len(radius)) if radius[i] > least[i]]
+    return max(choices, key=lambda i: (weight[i], radius[i])) if choices else None
+
+
+def _normalised(atoms: list, box: list) -> tuple:
+    """(centre, radius, {atom: q(u)}) of the box in coordinates u in [-1, 1]^n."""
+    centre = [(lo + hi) / 2 for lo, hi in box]
+    radius = [(hi - lo) / 2 for lo, hi in box]
+    polys = {}
+    for j, (_, q) in enumerate(atoms):
+        for i, (c, r) in enumerate(zip(centre, radius)):   # x_i = c_i + r_i u_i
+            q = _substituted(q, i, c.numerator * r.denominator, r.numerator * c.denominator,
+                             c.denominator * r.denominator)
+        polys[j] = q
+    return centre, radius, polys
+
+
+def decide_on_boxes(f, *, deadline: float, max_boxes: int = MAX_BOXES) -> IntervalAnswer | None:
+    """Is ``f`` (NNF, polynomial atoms ``p ~ 0``) true everywhere?  Branch and prune on the
+    box that bounds its counterexamples (see the module docstring); None when that box is
+    not bounded or an atom is not a polynomial with rational coefficients."""
+    syms = sorted(f.free_symbols, key=lambda s: s.name)
+    if not syms:
+        return None
+    box = bounding_box(f, syms)
+    if box is None:
+        return None
+    atoms: list = []
+    try:
+        tree = _tree(f, syms, atoms, {})
+    except _NotPolynomial:
+        return None
+    box = [_dyadic_outward(lo, hi) for lo, hi in box]
+    ops = [op for op, _ in atoms]
+    zero = (0,) * len(syms)
+    centre, radius, polys = _normalised(atoms, box)
+    least = [r / 2 ** MAX_DEPTH for r in radius]
+    stack = [(centre, radius, tree, polys)]
+    count = 0
+    while stack:
+        if count >= max_boxes or time.monotonic() > deadline:
+            why = "box budget" if count >= max_boxes else "time limit"
+            return IntervalAnswer("unknown", f"intervals: {why} ({count} boxes, "
+                                  f"{len(stack)} open)", boxes=count)
+        centre, radius, node, polys = stack.pop()
+        count += 1
+        verdicts = {}
+        for j, q in polys.items():
+            sure, never = _SURE[ops[j]](*_range(q, zero))
+            if sure or never:
+                verdicts[j] = bool(sure)
+        node = _residual(node, verdicts)
+        if node is True:
+            continue
+        if node is False or not _at_centre(node, polys, ops, zero):
+            point = {s.name: sympy.Rational(c.numerator, c.denominator)
+                     for s, c in zip(syms, centre)}
+            return IntervalAnswer("counterexample", "intervals: the centre of a box falsifies "
+                                  "the formula exactly", point, count)
+        polys = {j: polys[j] for j in _atoms_of(node, set())}
+        i = _split_variable(polys, radius, zero, least)
+        if i is None:
+            return IntervalAnswer("unknown", f"intervals: a box {MAX_DEPTH} halvings small "
+                                  "still undecided (no margin there)", boxes=count)
+        half = radius[i] / 2
+        for sign in (1, -1):
+            c = list(centre)
+            c[i] += sign * half
+            r = list(radius)
+            r[i] = half
+            stack.append((c, r, node, {j: _substituted(q, i, sign, 1, 2)
+                                       for j, q in polys.items()}))
+    return IntervalAnswer("proved", f"valid on a bounded set: every one of {count} boxes "
+                          "closed by exact interval arithmetic", boxes=count)
+
+
+def proved_on_boxes(ob, timeout_s: float, simplifier=None):
+    """A PROVED ``Result`` (backend "intervals") when every part of the obligation
+    (``simplify.simplified_parts``) is proved by ``decide_on_boxes`` within ``INTERVAL_SHARE``
+    of ``timeout_s`` in all; else None (the caller's backends decide, from the start: an
+    unbounded part stops this at once).  For callers that ask one solver directly."""
+    from .base import Result, Verdict
+    from .simplify import simplified_parts
+    start = time.monotonic()
+    deadline = start + INTERVAL_SHARE * timeout_s
+    try:
+        parts = [p for p in simplified_parts(ob.closed_formula, simplifier)
+                 if p is not sympy.true]
+    except ValueError:
+        return None
+    if not parts:
+        return None
+    boxes = 0
+    for p in parts:
+        try:
+            a = decide_on_boxes(p, deadline=deadline)
+        except (ValueError, TypeError, ZeroDivisionError, RecursionError):
+            return None
+        if a is None or a.verdict != "proved":
+            return None
+        boxes += a.boxes
+    reason = (f"valid on a bounded set: {len(parts)} part(s), every one of {boxes} boxes closed "
+              "by exact interval arithmetic")
+    return Result(ob.id, "intervals", Verdict.PROVED, None, reason, time.monotonic() - start)

@@ -1,0 +1,110 @@
+"""Branch and prune with exact interval arithmetic (backends/intervals.py): true implications
+over boxes, balls, ellipses and sums of even powers are proved, false ones never (a
+counterexample, when one is returned, falsifies the formula exactly), unbounded variables and
+passed deadlines give no proof; through the Decider the backend is named "intervals"."""
+from __future__ import annotations
+
+import time
+
+import pytest
+import sympy
+from sympy import Rational as Q
+
+from stationkeep_cli.backends import Decider, Verdict
+from stationkeep_cli.backends.base import falsifies
+from stationkeep_cli.backends.intervals import bounding_box, decide_on_boxes
+from stationkeep_cli.backends.simplify import simplified_parts, simplify
+from stationkeep_cli.obligation import Obligation, Provenance
+
+x, y, a = sympy.symbols("x y a", real=True)
+
+BOX = (Q(-1) <= a) & (a <= Q(-1, 2)) & (Q(1) <= y) & (y <= Q(3, 2))
+BOX_P = a**8 * y**2 - 2 * a**3 * y**5 + y**8 / 10 - a * y          # in [0.85, 21.5] on BOX
+BALL = (1 + x)**2 + (-2 + y)**2 <= Q(4, 25)
+BALL_P = x**10 + 3 * x**3 * y**7 - y**10 / 20 + x * y              # max about -59.9 on BALL
+
+TRUE = {
+    "box-degree-10": sympy.Implies(BOX, BOX_P <= 22),
+    "box-strict-lower": sympy.Implies(BOX, BOX_P > Q(1, 2)),
+    "ball-degree-10": sympy.Implies(BALL, BALL_P <= -50),
+    "ellipse-rotated": sympy.Implies(x**2 + x * y + y**2 <= 1, x**8 + y**8 <= 17),
+    "power-sum": sympy.Implies((x - 9)**2 + (y - 20)**20 <= 4, y <= Q(211, 10)),
+    "ball-decimal-margin": sympy.Implies(x**2 + y**2 <= 1, x + y <= Q(3, 2)),
+    "two-conclusions": sympy.Implies(BALL, (BALL_P <= -50) & (x <= Q(-1, 2))),
+}
+FALSE = {
+    "box-degree-10": sympy.Implies(BOX, BOX_P <= 21),
+    "ball-degree-10": sympy.Implies(BALL, BALL_P <= -70),
+    "power-sum": sympy.Implies((x - 9)**2 + (y - 20)**20 <= 4, y <= Q(2105, 100)),
+    "ball-decimal-margin": sympy.Implies(x**2 + y**2 <= 1, x + y <= Q(7, 5)),
+    "box-centre": sympy.Implies(BOX, BOX_P < 3),
+}
+
+
+def _ob(formula, name="t") -> Obligation:
+    return Obligation(id=name, formula=formula, description="", provenance=Provenance("t"),
+                      kind="implication")
+
+
+def _decide(formula, seconds=20.0):
+    return [decide_on_boxes(p, deadline=time.monotonic() + seconds)
+            for p in simplified_parts(formula)]
+
+
+@pytest.mark.parametrize("name", sorted(TRUE))
+def test_true_implications_over_bounded_sets_are_proved(name):
+    answers = _decide(TRUE[name])
+    assert answers and all(r is not None and r.verdict == "proved" for r in answers), answers
+
+
+@pytest.mark.parametrize("name", sorted(FALSE))
+def test_false_implications_are_never_proved(name):
+    ob = _ob(FALSE[name])
+    answers = _decide(FALSE[name], seconds=3.0)
+    assert not all(r is not None and r.verdict == "proved" for r in answers)
+    for r in answers:
+        if r is not None and r.verdict == "counterexample":
+            assert falsifies(ob, r.point) is True, (name, r.point)
+
+
+def test_the_centre_of_a_box_is_a_counterexample_when_it_is_one():
+    r = _decide(FALSE["box-centre"])[0]                # false at the box's centre itself
+    assert r.verdict == "counterexample"
+    assert falsifies(_ob(FALSE["box-centre"]), r.point) is True
+
+
+def test_unbounded_variables_give_no_answer():
+    assert _decide(sympy.Implies(x >= 0, x**2 + 1 > 0)) == [None]
+    assert _decide(sympy.Implies(x**2 <= 1, x + y <= 3)) == [None]        # y is free
+    assert _decide(sympy.Implies(x**2 - y**2 <= 1, x <= 3)) == [None]     # a hyperbola
+
+
+def test_bounds_from_balls_ellipses_and_even_powers_contain_the_set():
+    (lo_x, hi_x), (lo_y, hi_y) = bounding_box(simplify(sympy.Not(BALL)), [x, y])
+    assert lo_x <= Q(-7, 5) and hi_x >= Q(-3, 5) and lo_y <= Q(8, 5) and hi_y >= Q(12, 5)
+    assert hi_x - lo_x < Q(81, 100)
+    f = simplify(sympy.Not((x - 9)**2 + (y - 20)**20 <= 4))
+    (_, _), (lo, hi) = bounding_box(f, [x, y])
+    assert lo <= 20 <= hi and (hi - 20) ** 20 >= 4 and (20 - lo) ** 20 >= 4
+
+
+def test_a_passed_deadline_or_no_margin_gives_unknown():
+    p = simplified_parts(TRUE["ball-degree-10"])[0]
+    assert decide_on_boxes(p, deadline=time.monotonic() - 1).verdict == "unknown"
+    # the conclusion touches the hypothesis at x = 1: no box around it ever closes
+    touching = simplify(sympy.Implies((-1 <= x) & (x <= 1) & (0 <= y) & (y <= 1), x <= 1 + y))
+    r = decide_on_boxes(touching, deadline=time.monotonic() + 20)
+    assert r.verdict in ("unknown", "proved")
+    false_touch = simplify(sympy.Implies((-1 <= x) & (x <= 1), x < 1))
+    r = decide_on_boxes(false_touch, deadline=time.monotonic() + 20)
+    assert r.verdict != "proved"
+
+
+def test_through_the_decider_the_backend_is_intervals(tmp_path):
+    obs = [_ob(TRUE["ball-degree-10"], "true"), _ob(FALSE["ball-degree-10"], "false")]
+    with Decider("z3", timeout_s=10, jobs=1, cache_dir=tmp_path) as d:
+        proved, refuted = d.decide(obs)
+    assert proved.verdict is Verdict.PROVED and "intervals" in proved.backend
+    assert refuted.verdict in (Verdict.REFUTED, Verdict.UNKNOWN)
+    if refuted.verdict is Verdict.REFUTED:
+        assert falsifies(obs[1], refuted.counterexample) is True
