@@ -266,19 +266,56 @@ def integral_polynomials(problem: Problem, results: list) -> list:
     return unique
 
 
-def darboux_guesses(results: list) -> list:
-    """Stage 3: p ~ 0 for every Darboux polynomial p with a non-zero cofactor."""
+# the basis polynomials of the cofactor spaces (beyond the listed Darboux polynomials) that
+# stage 3 turns into candidates, per mode
+MAX_SPACE_POLYNOMIALS = 8
+
+
+def _space_polynomials(r, listed: set) -> list:
+    """(p, cofactor) for the basis polynomials of the cofactor spaces of a Darboux result that
+    are not listed already, not constant multiples of a power of one polynomial (a power's
+    signs are its base's or trivial), smallest degree first, at most MAX_SPACE_POLYNOMIALS: a
+    cofactor space holds every Darboux polynomial with its cofactor (e.g. products of listed
+    ones, or a second basis element: 2*x^2 - 1 beside 4*x*y + 2*y^2 + 1, both with cofactor
+    4*x*y), and each gives sign conditions that no listed one gives."""
     out = []
+    for space in r.spaces:
+        if space.cofactor == 0:
+            continue
+        for p in space.basis:
+            q = sympy.expand(p)
+            if not q.free_symbols or q in listed or -q in listed:
+                continue
+            _, factors = sympy.factor_list(q)
+            if len(factors) == 1 and factors[0][1] > 1:
+                continue
+            listed.add(q)
+            out.append((q, space.cofactor))
+    out.sort(key=lambda pc: (sympy.Poly(pc[0], *sorted(pc[0].free_symbols, key=str))
+                             .total_degree(), len(sympy.Add.make_args(pc[0]))))
+    return out[:MAX_SPACE_POLYNOMIALS]
+
+
+def darboux_guesses(results: list) -> list:
+    """Stage 3: p ~ 0 for every Darboux polynomial p with a non-zero cofactor: the listed ones,
+    then the other basis polynomials of their cofactor spaces (``_space_polynomials``)."""
+    out = []
+    rels = (sympy.Ge, sympy.Le, sympy.Eq, sympy.Gt, sympy.Lt)
     for o, r in results:
         where = f"mode {o.mode}" if o.mode else "the ODE"
+        listed = set()
         for p in r.polynomials:
             if p.cofactor == 0:
                 continue
             how = (f"Darboux polynomial {to_infix(p.polynomial)} of {where} (cofactor "
                    f"{to_infix(p.cofactor)})")
             q = sympy.expand(p.polynomial)
-            for rel in (sympy.Ge, sympy.Le, sympy.Eq, sympy.Gt, sympy.Lt):
-                out.append(Guess(rel(q, 0, evaluate=False), how, "darboux"))
+            listed.add(q)
+            out += [Guess(rel(q, 0, evaluate=False), how, "darboux") for rel in rels]
+        for q, cofactor in _space_polynomials(r, listed):
+            how = (f"Darboux polynomial {to_infix(q)} of {where} (a basis polynomial of the "
+                   f"space of cofactor {to_infix(cofactor)})")
+            out += [Guess(rel(q, 0, evaluate=False), how, "darboux") for rel in rels]
     return out
 
 

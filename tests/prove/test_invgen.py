@@ -152,3 +152,15 @@ def test_check_generates_the_missing_invariant(tmp_path, post, proved):
     else:     # refuted before any invariant is searched for: d grows at once where g < 0
         assert line.startswith("FALSE"), r.output
         assert "generated" not in line
+
+
+def test_darboux_guesses_take_the_other_polynomials_of_a_cofactor_space():
+    # x' = x, y' = y: x and y are listed (cofactor 1); x*y (cofactor 2) is only a basis
+    # polynomial of its space (a product), x^2 a power (its signs are x's or trivial)
+    from stationkeep_cli.prove.invariant_candidates import darboux_guesses, darboux_results
+    P = problem({x: x, y: y}, "x = 1 & y = 1", "x*y >= 0")
+    guesses = darboux_guesses(darboux_results(P, 2, 10.0))
+    polys = {sympy.expand(g.formula.lhs) for g in guesses}
+    assert {x, y, x * y} <= polys
+    assert x ** 2 not in polys and y ** 2 not in polys
+    assert any("basis polynomial" in g.found_by for g in guesses if g.formula.lhs == x * y)
