@@ -17,7 +17,7 @@ from sympy.logic.boolalg import Boolean
 from ..maths.lie import atoms_nnf
 from ..spec.formula import to_infix
 
-__all__ = ["Problem", "Guess", "atom_guesses", "level_guesses", "init_bound_levels",
+__all__ = ["Problem", "Guess", "atom_guesses", "factor_guesses", "level_guesses", "init_bound_levels",
            "darboux_results", "integral_polynomials", "darboux_guesses", "lyapunov_quadratic",
            "lyapunov_guesses", "rounded_polynomial", "normal_form", "known_atoms"]
 
@@ -111,6 +111,57 @@ def atom_guesses(problem: Problem) -> list:
             out.append(Guess(a, f"an atom of the {what}", "atoms"))
             for s in _both_signs(a.lhs):
                 out.append(Guess(s, f"a sign of an atom's polynomial of the {what}", "atoms"))
+    return out
+
+
+# the factors that stage "factors" turns into candidates (smallest first)
+MAX_FACTORS = 12
+
+
+def _factors(p, state: set) -> list:
+    """The irreducible factors over QQ of a polynomial that mention the state (none when p is
+    not a polynomial)."""
+    p = sympy.expand(p)
+    if not p.free_symbols & state:
+        return []
+    try:
+        _, factors = sympy.factor_list(p)
+    except (sympy.PolynomialError, NotImplementedError):
+        return []
+    return [sympy.expand(f) for f, _ in factors if f.free_symbols & state]
+
+
+def factor_guesses(problem: Problem) -> list:
+    """Stage "factors" (after Pegasus: Sogokon, Mitsch, Tan, Cordwell & Platzer, "Pegasus:
+    sound continuous invariant generation", FMSD 2021): the sign conditions ``p >= 0``,
+    ``p <= 0``, ``p > 0``, ``p < 0`` of the irreducible factors p of the right-hand sides and
+    of the Lie derivatives of the atoms of post, init and the domains -- where the flow of a
+    variable or of an atom changes direction; at most MAX_FACTORS polynomials, lowest degree
+    first."""
+    from ..maths.lie import lie_derivative
+    state = set(problem.state)
+    found: dict = {}
+    sources = [(f"the right-hand side of {x}'", rhs, o) for o in problem.odes
+               for x, rhs in o.field.items() if x in state]
+    atoms = [a for f in (problem.post, problem.init) for a in _atoms(f)]
+    atoms += [a for o in problem.odes for a in _atoms(o.domain)]
+    for a in dict.fromkeys(atoms):
+        for o in problem.odes:
+            sources.append((f"the Lie derivative of {to_infix(a.lhs)}",
+                            lie_derivative(a.lhs, o.field), o))
+    for what, p, _ in sources:
+        for f in _factors(p, state):
+            lead = sympy.Poly(f, *sorted(f.free_symbols, key=str)).LC()
+            found.setdefault(f if lead > 0 else sympy.expand(-f), what)
+    known = {sympy.expand(a.lhs) for a in atoms}
+    polys = [p for p in found if p not in known and -p not in known]
+    polys.sort(key=lambda p: (sympy.Poly(p, *sorted(p.free_symbols, key=str)).total_degree(),
+                              len(sympy.Add.make_args(p)), sympy.default_sort_key(p)))
+    out = []
+    for p in polys[:MAX_FACTORS]:
+        how = f"a factor {to_infix(p)} of {found[p]}"
+        out += [Guess(rel(p, 0, evaluate=False), how, "factors")
+                for rel in (sympy.Ge, sympy.Le, sympy.Gt, sympy.Lt)]
     return out
 
 

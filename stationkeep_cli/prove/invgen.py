@@ -13,6 +13,8 @@ first:
    when init fixes W's value;
 3. ``darboux``: Darboux polynomials p of each mode: ``p >= 0``, ``p <= 0``, ``p = 0``, ``p > 0``,
    ``p < 0`` (init decides which);
+3b. ``factors``: the signs of the irreducible factors of the right-hand sides and of the Lie
+   derivatives of the atoms (Pegasus, FMSD 2021);
 4. ``lyapunov``: for a mode whose linearisation at the origin (an equilibrium) is A, the quadratic
    V = x^T P x with A^T P + P A = -I solved exactly over QQ, and its level set through init;
 5. ``sos``: barrier certificates by sum-of-squares programming (sos_barrier.py; optional: cvxpy
@@ -57,14 +59,14 @@ from ..spec.formula import to_infix
 from .components import independent_parts
 from .invariance import MAX_DEGREE, ODE, degree_bound, invariance_plan
 from .invariant_candidates import (Guess, Problem, atom_guesses, darboux_guesses,
-                                   darboux_results, integral_polynomials, known_atoms,
-                                   level_guesses, lyapunov_guesses, normal_form)
+                                   darboux_results, factor_guesses, integral_polynomials,
+                                   known_atoms, level_guesses, lyapunov_guesses, normal_form)
 from .plans import parallel
 
 __all__ = ["Problem", "Guess", "Conjunct", "Generated", "generation_plan", "STAGES",
            "CHEAP_METHODS", "spec_problem"]
 
-STAGES = ("atoms", "integrals", "darboux", "lyapunov", "sos")
+STAGES = ("atoms", "integrals", "darboux", "factors", "lyapunov", "sos")
 # the rules tried on every candidate of a stage; LZZ (complete, dearer) once every stage is done
 CHEAP_METHODS = ("dW", "dI", "darboux", "barrier")
 # LZZ's conditions (Lie chains, Groebner bases) are built in this process, with no deadline:
@@ -165,6 +167,8 @@ class _Generation:
             return out
         if stage == "darboux":
             return darboux_guesses(self._darboux)
+        if stage == "factors":
+            return factor_guesses(P)
         if stage == "lyapunov":
             return lyapunov_guesses(P)
         if stage == "sos":

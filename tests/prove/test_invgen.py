@@ -164,3 +164,15 @@ def test_darboux_guesses_take_the_other_polynomials_of_a_cofactor_space():
     assert {x, y, x * y} <= polys
     assert x ** 2 not in polys and y ** 2 not in polys
     assert any("basis polynomial" in g.found_by for g in guesses if g.formula.lhs == x * y)
+
+
+def test_factor_guesses_are_the_factors_of_the_fields_and_of_the_atoms_derivatives():
+    # x' = (x - 1)*(y + 2), y' = -y; post x <= 3: its Lie derivative is x''s right-hand side
+    from stationkeep_cli.prove.invariant_candidates import factor_guesses
+    P = problem({x: (x - 1) * (y + 2), y: -y}, "x = 0 & y = 1", "x <= 3")
+    polys = {sympy.expand(g.formula.lhs) for g in factor_guesses(P)}
+    assert {x - 1, y + 2, y} <= polys
+    assert x - 3 not in polys and y - 1 not in polys    # atoms already (stage atoms)
+    rels = {type(g.formula) for g in factor_guesses(P) if g.formula.lhs == x - 1}
+    assert rels == {sympy.GreaterThan, sympy.LessThan, sympy.StrictGreaterThan,
+                    sympy.StrictLessThan}
