@@ -160,7 +160,7 @@ class _Translator:
                 return a * b
             if t.op == "/":
                 if b.is_number:
-                    if b == 0:
+                    if b.is_zero is not False:     # also abs(0), min(0, 1): unevaluated
                         raise Unsupported("division by zero")
                     return a / b
                 if self.polynomial:
@@ -176,7 +176,7 @@ class _Translator:
                 if b < 0:
                     if self.polynomial and not a.is_number:
                         raise Unsupported(f"negative power {a}^{b} (not polynomial)")
-                    if a == 0:
+                    if a.is_number and a.is_zero is not False:
                         raise Unsupported("division by zero (0 to a negative power)")
                     if self.divisors is not None and not a.is_number:
                         self.divisors.append(a)
