@@ -772,6 +772,8 @@ class _Refuter(_Prover):
                 options = (list(p.branches) if isinstance(p, Choice)
                            else [Seq((p.body,) * k) for k in range(self.unroll + 1)])
                 for i, b in enumerate(options):
+                    if self.out_of_budget():     # no more paths: with UNROLL, 9^k of them
+                        return None
                     step = f"run{i + 1}" if isinstance(p, Choice) else f"repeat{i}"
                     r = yield from self.runs(st, [b] + stack, goal, where.sub(step))
                     if r is not None:

@@ -198,3 +198,34 @@ def test_a_path_condition_is_the_conjunction_of_its_facts_in_order():
     assert f.subs({x: 1, y: 0, v: 2}) is sympy.true and f.subs({x: 1, y: 2, v: 2}) is sympy.false
     assert conjunction((a, sympy.false)) is sympy.false
     assert conjunction(()) is sympy.true and conjunction((sympy.true, b)) is b
+
+
+def test_the_deeper_refutation_stops_with_its_question_budget(monkeypatch):
+    # a loop of an ODE and a 4-way choice unrolled UNROLL = 8 times has 4^8 paths: once the
+    # question budget is used up no more are walked (each walked 8 repetitions of symbolic
+    # execution in check-kyx's main process, with no deadline: 68 s for this claim)
+    from stationkeep_cli.prove import programs as P
+    steps = []
+    walk = P._Refuter.discrete_step
+
+    def counted(self, *args):
+        steps.append(1)
+        assert len(steps) <= 20 * P.MAX_QUESTIONS, "the refuter walks paths past its budget"
+        return walk(self, *args)
+
+    monkeypatch.setattr(P._Refuter, "discrete_step", counted)
+    w = sympy.Symbol("w", real=True)
+    branches = tuple(Seq((Check(x > k), Assign(w, 2 * w + k))) for k in range(3))
+    body = Seq((Evolve(((x, y), (y, -w ** 2 * x))), Choice(branches + (Check(sympy.true),))))
+    inv = w ** 2 * x ** 2 + y ** 2 <= c
+    plan = refutation_plan(imp(sympy.And(w >= 0, inv), Box(Loop(body), inv)), name="t",
+                           runs=True)
+    answers, batch = None, next(plan)
+    from stationkeep_cli.backends.base import Result
+    try:
+        while True:        # every path's question: no counterexample there
+            answers = [Result(q.id, "z3", Verdict.PROVED, None, "") if hasattr(q, "formula")
+                       else None for q in batch]
+            batch = plan.send(answers)
+    except StopIteration as end:
+        assert end.value is None
