@@ -736,6 +736,8 @@ class _Refuter(_Prover):
             if r.verdict is Verdict.REFUTED and (r.counterexample
                                                  or not ob.formula.free_symbols):
                 return Refutation(ob, r, where=where.path)
+            if r.verdict is Verdict.UNKNOWN:   # a time limit: at most MAX_UNKNOWN of them
+                self.unknowns += 1
             return None
         if isinstance(f, Box):
             return (yield from self.runs(st, [f.program], f.post, where))

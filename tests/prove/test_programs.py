@@ -229,3 +229,21 @@ def test_the_deeper_refutation_stops_with_its_question_budget(monkeypatch):
             batch = plan.send(answers)
     except StopIteration as end:
         assert end.value is None
+
+
+def test_the_refuter_stops_after_max_unknown_time_limits():
+    # every question hits its time limit (--timeout each, asked one at a time): the deeper
+    # refutation stops after MAX_UNKNOWN of them, not after the 400 questions of its budget
+    from stationkeep_cli.backends.base import Result
+    from stationkeep_cli.prove.programs import MAX_UNKNOWN
+    body = Choice(tuple(Seq((Check(x > k), Assign(x, 2 * x + k))) for k in range(3)))
+    plan = refutation_plan(imp(x >= 0, Box(Loop(body), x >= -1)), name="t", runs=True)
+    asked, batch = 0, next(plan)
+    try:
+        while True:
+            asked += len(batch)
+            batch = plan.send([Result(q.id, "z3", Verdict.UNKNOWN, None, "time limit")
+                               if hasattr(q, "formula") else None for q in batch])
+    except StopIteration as end:
+        assert end.value is None
+    assert asked <= MAX_UNKNOWN
