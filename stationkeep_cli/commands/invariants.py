@@ -601,7 +601,9 @@ def invariant_command(spec, claim, entry, degree, timeout_s, budget_s, as_json):
 
     Candidates, cheap first: the atoms of init, post and the domains (both signs); level sets
     of first integrals through init; Darboux polynomials; Lyapunov quadratics of linear(ised)
-    modes.  Each is kept only when the deciders prove that init implies it and the proof
+    modes; the signs of the factors of the right-hand sides and of the atoms' Lie derivatives;
+    the other polynomials of the Darboux cofactor spaces.  A system of independent subsystems
+    is generated part by part first.  Each is kept only when the deciders prove that init implies it and the proof
     search (dW, dI, dbx, barrier, LZZ) that it is invariant in every mode with the ones kept
     before it cut in; the search stops when the conjunction implies the postcondition.  Prints
     the invariant, how each conjunct was found and proved, and a safety: block (spec) or an

@@ -320,8 +320,9 @@ def check_kyx_command(archive, as_json, jobs, timeout, backend, strict, verbose,
 
     An entry whose hints and guesses are not proved, and that is not shown false, gets an
     invariant generated (skverify invariant: atoms, first-integral level sets, Darboux
-    polynomials, Lyapunov quadratics, SOS barriers when cvxpy is installed), checked like the
-    others; --no-hints ignores the hints.
+    polynomials, Lyapunov quadratics, factors of the field, SOS barriers when cvxpy is
+    installed; independent subsystems part by part), checked like the others; --no-hints
+    ignores the hints.
     """
     import time
 

@@ -17,7 +17,7 @@ from sympy.logic.boolalg import Boolean
 from ..maths.lie import atoms_nnf
 from ..spec.formula import to_infix
 
-__all__ = ["Problem", "Guess", "atom_guesses", "factor_guesses", "level_guesses", "init_bound_levels",
+__all__ = ["Problem", "Guess", "atom_guesses", "factor_guesses", "space_guesses", "level_guesses", "init_bound_levels",
            "darboux_results", "integral_polynomials", "darboux_guesses", "lyapunov_quadratic",
            "lyapunov_guesses", "rounded_polynomial", "normal_form", "known_atoms"]
 
@@ -347,26 +347,35 @@ def _space_polynomials(r, listed: set) -> list:
     return out[:MAX_SPACE_POLYNOMIALS]
 
 
+_SIGNS = (sympy.Ge, sympy.Le, sympy.Eq, sympy.Gt, sympy.Lt)
+
+
 def darboux_guesses(results: list) -> list:
-    """Stage 3: p ~ 0 for every Darboux polynomial p with a non-zero cofactor: the listed ones,
-    then the other basis polynomials of their cofactor spaces (``_space_polynomials``)."""
+    """Stage 3: p ~ 0 for every listed Darboux polynomial p with a non-zero cofactor."""
     out = []
-    rels = (sympy.Ge, sympy.Le, sympy.Eq, sympy.Gt, sympy.Lt)
     for o, r in results:
         where = f"mode {o.mode}" if o.mode else "the ODE"
-        listed = set()
         for p in r.polynomials:
             if p.cofactor == 0:
                 continue
             how = (f"Darboux polynomial {to_infix(p.polynomial)} of {where} (cofactor "
                    f"{to_infix(p.cofactor)})")
             q = sympy.expand(p.polynomial)
-            listed.add(q)
-            out += [Guess(rel(q, 0, evaluate=False), how, "darboux") for rel in rels]
+            out += [Guess(rel(q, 0, evaluate=False), how, "darboux") for rel in _SIGNS]
+    return out
+
+
+def space_guesses(results: list) -> list:
+    """Stage "spaces": p ~ 0 for the other basis polynomials p of the cofactor spaces of the
+    Darboux polynomials (``_space_polynomials``), a later stage than the listed ones."""
+    out = []
+    for o, r in results:
+        where = f"mode {o.mode}" if o.mode else "the ODE"
+        listed = {sympy.expand(p.polynomial) for p in r.polynomials}
         for q, cofactor in _space_polynomials(r, listed):
             how = (f"Darboux polynomial {to_infix(q)} of {where} (a basis polynomial of the "
                    f"space of cofactor {to_infix(cofactor)})")
-            out += [Guess(rel(q, 0, evaluate=False), how, "darboux") for rel in rels]
+            out += [Guess(rel(q, 0, evaluate=False), how, "spaces") for rel in _SIGNS]
     return out
 
 

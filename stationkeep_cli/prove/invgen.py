@@ -13,10 +13,12 @@ first:
    when init fixes W's value;
 3. ``darboux``: Darboux polynomials p of each mode: ``p >= 0``, ``p <= 0``, ``p = 0``, ``p > 0``,
    ``p < 0`` (init decides which);
-3b. ``factors``: the signs of the irreducible factors of the right-hand sides and of the Lie
-   derivatives of the atoms (Pegasus, FMSD 2021);
 4. ``lyapunov``: for a mode whose linearisation at the origin (an equilibrium) is A, the quadratic
    V = x^T P x with A^T P + P A = -I solved exactly over QQ, and its level set through init;
+4b. ``factors``: the signs of the irreducible factors of the right-hand sides and of the Lie
+   derivatives of the atoms (after Pegasus, FMSD 2021);
+4c. ``spaces``: the signs of the other basis polynomials of the Darboux cofactor spaces
+   (products of Darboux polynomials, a second polynomial with the same cofactor);
 5. ``sos``: barrier certificates by sum-of-squares programming (sos_barrier.py; optional: cvxpy
    and Clarabel, ``pip install 'skverify[sos]'``, else the stage is skipped with a note): the
    numeric certificate B rounded to rationals, ``B <= 0`` a candidate like any other -- proved
@@ -60,13 +62,14 @@ from .components import independent_parts
 from .invariance import MAX_DEGREE, ODE, degree_bound, invariance_plan
 from .invariant_candidates import (Guess, Problem, atom_guesses, darboux_guesses,
                                    darboux_results, factor_guesses, integral_polynomials,
-                                   known_atoms, level_guesses, lyapunov_guesses, normal_form)
+                                   known_atoms, level_guesses, lyapunov_guesses, normal_form,
+                                   space_guesses)
 from .plans import parallel
 
 __all__ = ["Problem", "Guess", "Conjunct", "Generated", "generation_plan", "STAGES",
            "CHEAP_METHODS", "spec_problem"]
 
-STAGES = ("atoms", "integrals", "darboux", "factors", "lyapunov", "sos")
+STAGES = ("atoms", "integrals", "darboux", "lyapunov", "factors", "spaces", "sos")
 # the rules tried on every candidate of a stage; LZZ (complete, dearer) once every stage is done
 CHEAP_METHODS = ("dW", "dI", "darboux", "barrier")
 # LZZ's conditions (Lie chains, Groebner bases) are built in this process, with no deadline:
@@ -158,7 +161,7 @@ class _Generation:
             return list(self.given)
         if stage == "atoms":
             return atom_guesses(P)
-        if stage in ("integrals", "darboux") and self._darboux is None:
+        if stage in ("integrals", "darboux", "spaces") and self._darboux is None:
             self._darboux = darboux_results(P, self.degree, self.darboux_seconds)
         if stage == "integrals":
             out = []
@@ -169,6 +172,8 @@ class _Generation:
             return darboux_guesses(self._darboux)
         if stage == "factors":
             return factor_guesses(P)
+        if stage == "spaces":
+            return space_guesses(self._darboux)
         if stage == "lyapunov":
             return lyapunov_guesses(P)
         if stage == "sos":

@@ -157,9 +157,11 @@ def test_check_generates_the_missing_invariant(tmp_path, post, proved):
 def test_darboux_guesses_take_the_other_polynomials_of_a_cofactor_space():
     # x' = x, y' = y: x and y are listed (cofactor 1); x*y (cofactor 2) is only a basis
     # polynomial of its space (a product), x^2 a power (its signs are x's or trivial)
-    from stationkeep_cli.prove.invariant_candidates import darboux_guesses, darboux_results
+    from stationkeep_cli.prove.invariant_candidates import (darboux_guesses, darboux_results,
+                                                            space_guesses)
     P = problem({x: x, y: y}, "x = 1 & y = 1", "x*y >= 0")
-    guesses = darboux_guesses(darboux_results(P, 2, 10.0))
+    results = darboux_results(P, 2, 10.0)
+    guesses = darboux_guesses(results) + space_guesses(results)
     polys = {sympy.expand(g.formula.lhs) for g in guesses}
     assert {x, y, x * y} <= polys
     assert x ** 2 not in polys and y ** 2 not in polys
