@@ -28,7 +28,7 @@ from sympy.logic.boolalg import Boolean
 
 from ..errors import Unsupported
 
-__all__ = ["has_min_max_abs", "eliminate_min_max_abs", "MAX_SPLITS"]
+__all__ = ["has_min_max_abs", "eliminate_min_max_abs", "term_cases", "MAX_SPLITS"]
 
 MAX_SPLITS = 6
 _PIECEWISE = (sympy.Max, sympy.Min, sympy.Abs)
@@ -74,6 +74,22 @@ def _split_comparison(c: Relational, budget: list) -> Boolean:
                       evaluate=False)
         out.append(sympy.And(_split_comparison(cond, budget), _split_comparison(case, budget)))
     return sympy.Or(*out)
+
+
+def term_cases(e) -> list:
+    """A term -> its cases ``[(condition, min/max/abs-free term)]``: the conditions are
+    exhaustive and disjoint, and on each the term equals the case's term (for an assignment
+    ``x := e``: the choice of ``?condition; x := term``, exact)."""
+    app = _first_application(e)
+    if app is None:
+        return [(sympy.true, e)]
+    out = []
+    for cond, value in _cases(app):
+        for inner, term in term_cases(e.xreplace({app: value})):
+            out.append((sympy.And(cond, inner), term))
+    if len(out) > 2 ** MAX_SPLITS:
+        raise Unsupported(f"more than {MAX_SPLITS} applications of min/max/abs in one term")
+    return out
 
 
 def eliminate_min_max_abs(f):

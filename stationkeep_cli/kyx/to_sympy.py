@@ -261,11 +261,12 @@ def lattice(cls, args: tuple):
 
 def term_to_sympy(ast, symbols: MutableMapping[str, sympy.Symbol] | None = None, *,
                   definitions: Mapping[str, Definition] | None = None, strict: bool = False,
-                  polynomial: bool = True, divisors: list | None = None) -> sympy.Expr:
-    """A dL term -> an exact sympy expression (see the module docstring; ``divisors`` as
-    for formula_to_sympy)."""
+                  polynomial: bool = True, divisors: list | None = None,
+                  piecewise: bool = False) -> sympy.Expr:
+    """A dL term -> an exact sympy expression (see the module docstring; ``divisors`` and
+    ``piecewise`` as for formula_to_sympy)."""
     return _Translator({} if symbols is None else symbols, definitions, strict,
-                       polynomial, divisors).term(ast)
+                       polynomial, divisors, piecewise).term(ast)
 
 
 def formula_to_sympy(ast, symbols: MutableMapping[str, sympy.Symbol] | None = None, *,

@@ -158,11 +158,12 @@ def plan_box_entry(problem: BoxProblem, *, backend: str = "z3", timeout: float =
     proof = proof_plan(problem.problem, name=problem.spec_name,
                        candidates=lambda req: invariant_candidates(req, problem, hints),
                        precondition=problem.precondition, provenance=prov, text=text)
-    refute = refutation_plan(problem.problem, name=problem.spec_name, provenance=prov, text=text)
+    refutable = problem.refutable if problem.refutable is not None else problem.problem
+    refute = refutation_plan(refutable, name=problem.spec_name, provenance=prov, text=text)
     proved, refuted = yield from parallel([_as_tasks(proof, backend, timeout),
                                            _as_tasks(refute, backend, timeout)])
     if refuted is None and not proved.proved:
-        runs = refutation_plan(problem.problem, name=problem.spec_name, provenance=prov,
+        runs = refutation_plan(refutable, name=problem.spec_name, provenance=prov,
                                text=text, runs=True)
         refuted = yield from _as_tasks(runs, backend, timeout, names)
     backend_text = backend

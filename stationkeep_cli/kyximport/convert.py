@@ -59,7 +59,7 @@ from sympy.logic.boolalg import Boolean
 from ..errors import KyxSyntaxError, Unsupported
 from ..kyx import ast as A
 from ..spec.formula import to_infix
-from ..kyx.eliminate import eliminate_min_max_abs
+from ..kyx.eliminate import eliminate_min_max_abs, term_cases
 from ..kyx.to_sympy import definitions_table, dl_name, formula_to_sympy, lattice, term_to_sympy
 from .reciprocals import Reciprocals
 
@@ -746,7 +746,7 @@ def _box_if_signs_fixed(imp: Imported, entry: A.Entry, shared):
     try:
         box = convert_box_entry(entry, index=imp.index, file=imp.file, shared=shared,
                                 why_not_spec="divisions multiplied out by the signs the "
-                                             "precondition fixes")
+                                             "precondition fixes", reciprocals=False)
     except Unsupported:
         return imp
     box.spec_name = imp.spec_name
@@ -827,6 +827,9 @@ class BoxProblem:
     cut_hints: tuple = ()
     notes: list = field(default_factory=list)
     why_not_spec: str = ""
+    # the problem without the runs where a divisor is 0 (_DLReader.nonzero), for refutations:
+    # ``problem`` has more runs than the entry there (sound for proofs only); None: the same
+    refutable: object = None
 
     verdict = "unsupported"      # for `import`: no spec is written for it
 
@@ -877,12 +880,21 @@ def _definitions_read_no_changed_variable(definitions: dict, bound: set) -> None
                               f"changes (its expansion would not be the value it names)")
 
 
-@dataclass
 class _DLReader:
-    """dL formulas and programs of one entry -> prove/programs.py objects."""
+    """dL formulas and programs of one entry -> prove/programs.py objects (``refutable``:
+    without the runs where a divisor is 0, see nonzero; ``reciprocals`` shared with another
+    reader of the same entry)."""
 
-    tr: _Translator
-    progs: dict
+    def __init__(self, tr: _Translator, progs: dict, refutable: bool = False,
+                 reciprocals: Reciprocals | None = None):
+        self.tr, self.progs, self.refutable = tr, progs, refutable
+        if reciprocals is not None:
+            self.__dict__["reciprocals"] = reciprocals
+
+    @cached_property
+    def reciprocals(self) -> Reciprocals:
+        """The reciprocal symbols of divisions in assignments and ODEs (see nonzero)."""
+        return Reciprocals(self.tr.table, set())
 
     def formula(self, f, what="problem"):
         from ..prove import programs as P
@@ -917,7 +929,7 @@ class _DLReader:
             x = self.tr.table.get(dl_name(p.target.name, p.target.index))
             if isinstance(p, A.AssignAny):
                 return P.AssignAny(x)
-            return P.Assign(x, self.tr.term(p.term, f"assignment to {x.name}"))
+            return self.assignment(x, p.term)
         if isinstance(p, A.Test):
             return P.Test(self.formula(p.formula, "test"))
         if isinstance(p, A.Loop):
@@ -931,9 +943,55 @@ class _DLReader:
         reason = _no_discrete(p) if isinstance(p, (A.Dual, A.ProgramHole)) else None
         raise Unsupported(reason or f"{type(p).__name__} is not supported")
 
+    def assignment(self, x, term):
+        """``x := e``: min/max/abs as a choice of tests and assignments (exact, eliminate.py),
+        a division by ``q`` under :meth:`nonzero` (``x := *`` where a divisor is 0)."""
+        from ..prove import programs as P
+        where = f"assignment to {x.name}"
+        divisors: list = []
+        e = _where(where, term_to_sympy, term, self.tr.table, definitions=self.tr.defs,
+                   polynomial=False, divisors=divisors, piecewise=True)
+        rec = self.reciprocals
+        rec.changed = set()        # the reciprocals are set just before: any divisor will do
+        cases = [(rec.formula(c, where), rec.term(v, where))
+                 for c, v in _where(where, term_cases, e)]
+        if len(cases) == 1:
+            body = P.Assign(x, cases[0][1])
+        else:
+            body = P.Choice(tuple(P.Seq((P.Test(c), P.Assign(x, v))) for c, v in cases))
+        return self.nonzero(divisors, body, (x,), where)
+
+    def nonzero(self, divisors: list, body, changed: tuple, where: str):
+        """``body`` (its divisions replaced by reciprocals, reciprocals.py) run only where every
+        divisor is non-zero: ``{?q != 0; d := *; ?q*d = 1; body} ++ {?q = 0; changed := *}``.
+        The second branch has every run of the original where a divisor is 0 (any value of
+        ``p/0``): more runs, sound for proofs only -- ``refutable``: the first branch alone,
+        every run real, for refutations.  The first is exact.  Each factor's reciprocal
+        ``d`` is set afresh before the body: a divisor need not be constant elsewhere."""
+        from ..prove import programs as P
+        qs = [q for q in dict.fromkeys(sympy.expand(q) for q in divisors) if not q.is_number]
+        if not qs:
+            return body
+        rec = self.reciprocals
+        nonzero = sympy.And(*[sympy.Ne(q, 0) for q in qs])
+        recips = {}
+        for q in qs:
+            for f, _ in sympy.factor_list(q)[1]:
+                recips[f] = rec.symbol(f)
+        if (_symbols_of(body) & set(rec.of.values())) - set(recips.values()):
+            raise Unsupported(f"{where}: a denominator with a factor of no written divisor")
+        facts = sympy.And(*[sympy.Eq(sympy.expand(f * d), 1) for f, d in recips.items()])
+        exact = P.Seq((P.Test(nonzero),) + tuple(P.AssignAny(d) for d in recips.values())
+                      + (P.Test(facts), body))
+        if self.refutable:
+            return exact
+        zero = P.Seq((P.Test(sympy.Not(nonzero)),) + tuple(P.AssignAny(v) for v in changed))
+        return P.Choice((exact, zero))
+
     def ode(self, p: A.ODESystem):
         from ..prove import programs as P
         fld = []
+        divisors: list = []
         for atom in p.odes:
             if isinstance(atom, A.DiffProgramConst):
                 raise Unsupported(f"differential program constant {atom.name}")
@@ -942,13 +1000,33 @@ class _DLReader:
             x = self.tr.table.get(dl_name(atom.var.name, atom.var.index))
             if x in dict(fld):
                 raise Unsupported(f"two equations for {x.name}'")
-            fld.append((x, sympy.expand(self.tr.term(atom.rhs, f"right-hand side of {x.name}'"))))
+            where = f"right-hand side of {x.name}'"
+            fld.append((x, _where(where, term_to_sympy, atom.rhs, self.tr.table,
+                                  definitions=self.tr.defs, polynomial=False,
+                                  divisors=divisors)))
         cuts = ()
         if p.annotation is not None and p.annotation.kind == "invariant":
             cuts = tuple(self.tr.formula(c, "ODE @invariant", polynomial=False)
                          for c in p.annotation.formulas)
-        return P.Evolve(tuple(fld), self.tr.formula(p.domain, "ODE domain", polynomial=False),
-                        cuts)
+        changed = tuple(x for x, _ in fld)
+        rec = self.reciprocals
+        rec.changed = set(changed)
+        fld = tuple((x, rec.term(e, f"right-hand side of {x.name}'")) for x, e in fld)
+        for q in divisors:
+            rec.constant_divisor(q, "ODE")
+        evolve = P.Evolve(fld, self.tr.formula(p.domain, "ODE domain", polynomial=False), cuts)
+        return self.nonzero(divisors, evolve, changed, "ODE")
+
+
+def _symbols_of(x) -> set:
+    """The symbols in the sympy objects of a programs.py program (its dataclass fields)."""
+    if isinstance(x, sympy.Basic):
+        return set(x.free_symbols)
+    if isinstance(x, (tuple, list)):
+        return set().union(*[_symbols_of(y) for y in x]) if x else set()
+    if dataclasses.is_dataclass(x):
+        return _symbols_of(tuple(getattr(x, f.name) for f in dataclasses.fields(x)))
+    return set()
 
 
 def _has_modality(f) -> bool:
@@ -997,20 +1075,31 @@ def _top_precondition(problem) -> Boolean:
 
 def convert_box_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
                       shared: A.Definitions | None = None, used_names: set | None = None,
-                      why_not_spec: str = "") -> BoxProblem:
-    """One parsed entry -> :class:`BoxProblem`; raises :class:`Unsupported` with the reason."""
+                      why_not_spec: str = "", reciprocals: bool = True) -> BoxProblem:
+    """One parsed entry -> :class:`BoxProblem`; raises :class:`Unsupported` with the reason
+    (also when ``reciprocals`` is off and a division needs them: _DLReader.nonzero)."""
     from ..prove.programs import map_formulas
     from ..kyx.to_sympy import check_divisors, clear_denominators
     blocks = _definition_blocks(entry, shared)
     tr = _Translator(_symbol_table(entry, blocks), definitions_table(shared, entry.definitions))
     progs = _program_definitions(blocks)
-    problem = _DLReader(tr, progs).formula(entry.problem)
+    reader = _DLReader(tr, progs)
+    problem = reader.formula(entry.problem)
+    refutable = None
+    if "reciprocals" in reader.__dict__ and reader.reciprocals.of:
+        if not reciprocals:
+            raise Unsupported("a division that only reciprocals multiply out")
+        # the runs where no divisor is 0, every one a real run: for refutations only
+        refutable = _DLReader(tr, progs, refutable=True,
+                              reciprocals=reader.reciprocals).formula(entry.problem)
     bound = _ast_bound(entry.problem, set(), progs)
     _definitions_read_no_changed_variable(tr.defs, bound)
     pre = _top_precondition(problem)
     signs = _known_signs(pre, {tr.table[n].name for n in bound if n in tr.table})
     check_divisors(tr.divisors, signs)
     problem = map_formulas(problem, lambda f: clear_denominators(f, signs))
+    if refutable is not None:
+        refutable = map_formulas(refutable, lambda f: clear_denominators(f, signs))
     pre = _top_precondition(problem)
     used_interpreted = sorted(_interpreted_names(blocks) & set(tr.table))
     if used_interpreted:
@@ -1023,4 +1112,4 @@ def convert_box_entry(entry: A.Entry, *, index: int = 0, file: str | None = None
                       spec_name=spec_identifier(entry.name, used_names), problem=problem,
                       precondition=pre, dl_names={v: k for k, v in tr.table.items()},
                       loop_hints=tuple(tactic_loop), cut_hints=tuple(tactic_cuts),
-                      why_not_spec=why_not_spec)
+                      why_not_spec=why_not_spec, refutable=refutable)

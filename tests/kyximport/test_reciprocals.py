@@ -2,6 +2,7 @@
 its fact, proved only with the premise that the divisors are non-zero."""
 from __future__ import annotations
 
+import pytest
 import sympy
 
 from stationkeep_cli.kyximport.check import check_imported
@@ -82,7 +83,7 @@ def test_conversion_makes_reciprocals_with_facts_and_a_premise():
     assert all(e.is_polynomial() for e in spring.modes[0].field.values())
     assert spring.dl_names[d] == "(1/m)"
     assert isinstance(items["unsupported: the ODE changes the divisor"], Skipped)
-    assert "division by the non-constant term z" in items[
+    assert "which the ODE changes" in items[
         "unsupported: the ODE changes the divisor"].reason
     # a divisor whose sign the precondition fixes (B > 0) stays a box problem, as before
     box = convert_archive(r"""ArchiveEntry "b"
@@ -92,6 +93,7 @@ End.""", "b.kyx")
     assert isinstance(box[0], BoxProblem)
 
 
+@pytest.mark.slow
 def test_verdicts_never_rest_on_an_assumed_divisor():
     out, interrupted = check_imported(convert_archive(ARCHIVE, "r.kyx"), jobs=1, timeout=5)
     assert not interrupted
@@ -108,3 +110,72 @@ def test_verdicts_never_rest_on_an_assumed_divisor():
         assert "divisor non-zero" in v[name].reason
         assert sympy.Rational(v[name].counterexample["c" if "c/c" in name else "m"]) == 0
     assert v["unsupported: the ODE changes the divisor"].verdict == "unsupported"
+
+
+BOX = r"""
+ArchiveEntry "true: x := 1/y after a test y > 1"
+ProgramVariables Real x; Real y; End.
+Problem y = 0 -> [y := y + 2; x := 1/y;] x*y = 1
+End.
+End.
+
+ArchiveEntry "not proved: x := 1/y where y may be 0"
+ProgramVariables Real x; Real y; End.
+Problem y >= 0 -> [x := 1/y;] x*y = 1
+End.
+End.
+
+ArchiveEntry "true: a divisor positive by its form, changed by the program"
+ProgramVariables Real c; Real w; End.
+Problem c >= 0 -> [w := w + 1; c := c*(w^2 + 3)/(w^2 + 1);] c >= 0
+End.
+End.
+
+ArchiveEntry "false: a divisor positive by its form"
+ProgramVariables Real c; Real w; End.
+Problem c = 1 & w = 0 -> [c := c/(w^2 + 2);] c >= 1
+End.
+End.
+
+ArchiveEntry "true (not proved): y stays 0 whatever 1/0 is"
+Definitions Real m; End.
+ProgramVariables Real x; Real y; End.
+Problem m >= 0 & x = 0 & y = 0 -> [x := x; {x' = 1/m, y' = 0}] y = 0
+End.
+End.
+
+ArchiveEntry "true: min and abs in assignments"
+Definitions import kyx.math.min; import kyx.math.abs; End.
+ProgramVariables Real x; Real y; End.
+Problem x >= 0 & x <= 7 -> [{y := min(x, 5); x := abs(y - 7);}*@invariant(x >= 0 & x <= 7)] (x >= 0 & x <= 7)
+End.
+End.
+
+ArchiveEntry "false: min in an assignment"
+Definitions import kyx.math.min; End.
+ProgramVariables Real x; End.
+Problem x = 9 -> [x := min(x, 5);] x >= 6
+End.
+End.
+"""
+
+
+@pytest.mark.slow
+def test_box_assignments_with_divisions_and_min_max_abs():
+    items = {it.entry: it for it in convert_archive(BOX, "x.kyx")}
+    assert all(isinstance(it, BoxProblem) for it in items.values()), \
+        {k: getattr(v, "reason", "") for k, v in items.items()}
+    out, interrupted = check_imported(list(items.values()), jobs=1, timeout=5)
+    assert not interrupted
+    v = {o.entry: o for o in out}
+    for name in ["true: x := 1/y after a test y > 1",
+                 "true: a divisor positive by its form, changed by the program",
+                 "true: min and abs in assignments"]:
+        assert v[name].verdict == "proved", (name, v[name].reason)
+    for name in ["not proved: x := 1/y where y may be 0", "false: a divisor positive by its form",
+                 "false: min in an assignment"]:
+        assert v[name].verdict != "proved", (name, v[name].reason)
+    # the runs where 1/m has no value are over-approximated (y := *) for the proof only
+    assert v["true (not proved): y stays 0 whatever 1/0 is"].verdict == "not_proved"
+    assert v["false: min in an assignment"].verdict == "false"
+    assert v["false: a divisor positive by its form"].verdict == "false"
