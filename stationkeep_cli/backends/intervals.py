@@ -158,6 +158,11 @@ def _root_up(v: Fraction, k: int) -> Fraction:
 
 
 def _fraction_terms(p, syms) -> dict | None:
+    """{exponents: Fraction} of p: read off its sympy tree when it is an expanded polynomial
+    (sums of rational multiples of products of powers of ``syms``), else by ``Poly``."""
+    quick = _quick_terms(p, {s: i for i, s in enumerate(syms)})
+    if quick is not None:
+        return quick
     try:
         poly = sympy.Poly(p, *syms)
     except (sympy.PolynomialError, sympy.GeneratorsNeeded, ValueError, TypeError):
@@ -165,6 +170,30 @@ def _fraction_terms(p, syms) -> dict | None:
     if poly.domain not in (sympy.ZZ, sympy.QQ):
         return None
     return {m: Fraction(int(c.p), int(c.q)) for m, c in poly.terms() if c}
+
+
+def _quick_terms(p, index: dict) -> dict | None:
+    out: dict = {}
+    zero = [0] * len(index)
+    for term in sympy.Add.make_args(p):
+        c, rest = term.as_coeff_Mul()
+        if not c.is_Rational:
+            return None
+        e = list(zero)
+        for factor in sympy.Mul.make_args(rest):
+            if factor is sympy.S.One:
+                continue
+            base, k = factor.as_base_exp()
+            i = index.get(base)
+            if i is None or not k.is_Integer:
+                return None
+            k = int(k)
+            if k < 1:
+                return None
+            e[i] += k
+        m = tuple(e)
+        out[m] = out.get(m, 0) + (Fraction(int(c.p), int(c.q)) if c.q != 1 else int(c.p))
+    return {m: Fraction(c) for m, c in out.items() if c}
 
 
 def _affine_bounds(t: dict, op: str, n: int) -> dict:
@@ -297,22 +326,42 @@ def _intersect(box: dict, bounds: dict) -> None:
         box[i] = (old_lo, old_hi)
 
 
+_BOUNDS: dict = {}          # (atom, symbols) -> its bounds (atoms recur across parts)
+_BOUNDS_MAX = 20000
+
+
+def _atom_bounds(a, syms: tuple) -> dict:
+    """The bounds on the set where the atom ``a`` is false: {i: (lo, hi)}."""
+    key = (a, syms)
+    out = _BOUNDS.get(key)
+    if out is None:
+        out = {}
+        n = len(syms)
+        t = _fraction_terms(a.lhs - a.rhs, list(syms))
+        if t is not None and t:
+            op = _NEGATED[a.rel_op]
+            _intersect(out, _affine_bounds(t, op, n))
+            mixed = any(sum(1 for k in m if k) > 1 for m in t)
+            if not mixed or max(sum(m) for m in t) == 2:
+                for s in _upper_forms(t, op):
+                    _intersect(out, _power_sum_bounds(s, n))
+                    _intersect(out, _ellipsoid_bounds(s, n))
+        if len(_BOUNDS) > _BOUNDS_MAX:
+            _BOUNDS.clear()
+        _BOUNDS[key] = out
+    return out
+
+
 def bounding_box(f, syms: list) -> list | None:
     """[(lo, hi)] per symbol (Fractions): a box that holds every point where ``f`` (NNF) is
     false, read off its negated top-level disjuncts; None when some symbol is not bounded."""
     n = len(syms)
     box: dict = {}
-    for a in (f.args if isinstance(f, sympy.Or) else (f,)):
-        if not isinstance(a, _REL):
-            continue
-        t = _fraction_terms(a.lhs - a.rhs, syms)
-        if t is None:
-            continue
-        op = _NEGATED[a.rel_op]
-        _intersect(box, _affine_bounds(t, op, n))
-        for s in _upper_forms(t, op):
-            _intersect(box, _power_sum_bounds(s, n))
-            _intersect(box, _ellipsoid_bounds(s, n))
+    atoms = [a for a in (f.args if isinstance(f, sympy.Or) else (f,)) if isinstance(a, _REL)]
+    if set().union(*(a.free_symbols for a in atoms)) != set(syms):
+        return None                                 # some symbol in no negated disjunct
+    for a in atoms:
+        _intersect(box, _atom_bounds(a, tuple(syms)))
     out = []
     for i in range(n):
         lo, hi = box.get(i, (None, None))
