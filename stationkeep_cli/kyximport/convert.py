@@ -61,7 +61,7 @@ from ..kyx import ast as A
 from ..spec.formula import to_infix
 from ..kyx.eliminate import eliminate_min_max_abs, term_cases
 from ..kyx.to_sympy import definitions_table, dl_name, formula_to_sympy, lattice, term_to_sympy
-from .reciprocals import Reciprocals
+from .reciprocals import Reciprocals, has_division, rescaled_field
 
 __all__ = ["Mode", "Candidate", "Imported", "Skipped", "convert_entry", "convert_archive",
            "load_archive", "spec_identifier", "tactic_invariants"]
@@ -716,11 +716,37 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
                     notes=notes, dl_names=dl_names, premises=premises)
 
 
+def _rescaling_premise(m: Mode, L, moving: list, pre, state: set) -> tuple:
+    """(name, formula, description): along the runs of ``m`` the time-rescaling factor ``L``
+    is positive and the divisors that vary are non-zero -- from what holds at every state of
+    a run: the parameter conjuncts of ``pre`` and the domain (those that divide by nothing)."""
+    H = [h for h in _conjuncts(pre) if h.free_symbols and not h.free_symbols & state]
+    H = sympy.And(*[h for h in H + _conjuncts(m.domain) if not has_division(h)])
+    goal = ([sympy.Gt(L, 0)] if L is not None else []) + [sympy.Ne(q, 0)
+                                                          for q in dict.fromkeys(moving)]
+    return (f"rescaled/{m.name}", sympy.Implies(H, sympy.And(*goal)),
+            f"the domain of {m.name} shows {to_infix(L if L is not None else sympy.Integer(1))} > 0 and its divisors non-zero "
+            f"(time rescaling)")
+
+
 def _reciprocals(tr: _Translator, pre, post, modes: tuple, state: list, notes: list):
     """The entry with its divisions by constants of the ODE replaced by reciprocal
-    parameters (reciprocals.py) -> (pre with their facts, post, modes, (the premise,))."""
+    parameters, its fields with varying denominators rescaled (reciprocals.py) -> (pre with
+    the reciprocals' facts, post, modes, the premises)."""
     rec = Reciprocals(tr.table, set(state))
-    premise = rec.premise(tr.divisors, _conjuncts(pre))
+    moving = [q for q in tr.divisors if sympy.expand(q).free_symbols & set(state)]
+    premises, out = [], []
+    for m in modes:
+        fld, L = rescaled_field(m.field, set(state))
+        if L is not None or moving:
+            premises.append(_rescaling_premise(m, L, moving, pre, set(state)))
+            notes.append(f"Time rescaled in {m.name} by {to_infix(L if L is not None else sympy.Integer(1))} (the same states "
+                         f"are reached where it is positive; the time of a counterexample "
+                         f"run is the rescaled one).")
+            m = dataclasses.replace(m, field=fld)
+        out.append(m)
+    modes = tuple(out)
+    premise = rec.premise([q for q in tr.divisors if q not in moving], _conjuncts(pre))
     pre = rec.formula(pre, "precondition")
     post = rec.formula(post, "postcondition")
     modes = tuple(dataclasses.replace(
@@ -730,13 +756,16 @@ def _reciprocals(tr: _Translator, pre, post, modes: tuple, state: list, notes: l
         after=tuple(rec.formula(g, "test") for g in m.after)) for m in modes)
     facts = rec.facts()
     pre = lattice(sympy.And, tuple(_conjuncts(pre)) + tuple(facts))
-    shown = ", ".join(f"{d.name} = 1/{f}" for f, d in rec.of.items())
-    notes.append(f"Divisions by constants of the ODE are multiplied out: {shown} (the facts "
-                 f"join the precondition; proved only with the premise that the divisors are "
-                 f"non-zero).")
-    qs = ", ".join(to_infix(q) for q in rec.divisors)
-    return pre, post, modes, (("divisors", premise,
-                               f"the precondition shows every divisor non-zero: {qs}"),)
+    if rec.of:
+        shown = ", ".join(f"{d.name} = 1/{f}" for f, d in rec.of.items())
+        notes.append(f"Divisions by constants of the ODE are multiplied out: {shown} (the "
+                     f"facts join the precondition; proved only with the premise that the "
+                     f"divisors are non-zero).")
+    if rec.divisors:
+        qs = ", ".join(to_infix(q) for q in rec.divisors)
+        premises.insert(0, ("divisors", premise,
+                            f"the precondition shows every divisor non-zero: {qs}"))
+    return pre, post, modes, tuple(premises)
 
 
 def _box_if_signs_fixed(imp: Imported, entry: A.Entry, shared):

@@ -24,8 +24,9 @@ domain, tests and postcondition equal the originals along every run from ``s``: 
 entry, valid, gives the original at ``s``.  A counterexample to the rewritten entry satisfies
 ``f*d_f = 1``: it divides by nothing that is zero, and is one of the original.
 
-A divisor that an ODE changes (``x' = p/z^2`` with ``z'`` given) is :class:`Unsupported` (a
-time rescaling would be needed); so is a division inside a divisor.
+A divisor that an ODE changes (``x' = p/z^2`` with ``z'`` given) is handled by time rescaling
+(:func:`rescaled_field`) when its domain shows the common denominator positive (a premise);
+anywhere else (pre, post, tests) it is :class:`Unsupported`; so is a division inside a divisor.
 """
 from __future__ import annotations
 
@@ -34,12 +35,43 @@ from sympy.logic.boolalg import Boolean
 
 from ..errors import Unsupported
 
-__all__ = ["Reciprocals", "has_division"]
+__all__ = ["Reciprocals", "has_division", "rescaled_field"]
 
 
 def has_division(e) -> bool:
     """Does ``e`` (a sympy expression or Boolean) divide by a non-constant term?"""
     return any(p.exp.is_negative and not p.base.is_number for p in e.atoms(sympy.Pow))
+
+
+def rescaled_field(field: dict, changed: set):
+    """A rational vector field whose denominators vary along the ODE -> (the field multiplied
+    by ``L``, ``L``), ``L`` the least common multiple of their factors over ``changed``
+    (``(field, None)`` when there is none).
+
+    Time rescaling: where ``L > 0`` holds throughout (the caller's premise ``Q -> L > 0`` on
+    the domain ``Q``), a solution ``phi`` of ``x' = f`` in ``Q`` is, reparametrised by
+    ``s(t) = integral of 1/L(phi)`` (strictly increasing), a solution of ``x' = L*f`` in ``Q``
+    through the same states, and conversely: the states reachable in ``Q`` are the same, so
+    ``[x' = f & Q]P`` and ``[x' = L*f & Q]P`` agree for every ``P`` (a clock ``t' = 1`` is
+    rescaled too: the states, clock included, are the same).  Gradients of Lyapunov-like
+    arguments change, the reachable set does not."""
+    moving = sympy.Integer(1)
+    for e in field.values():
+        if not has_division(e):
+            continue
+        _, den = sympy.fraction(sympy.together(e))
+        for f, k in sympy.factor_list(den)[1]:
+            if f.free_symbols & changed:
+                moving = sympy.lcm(moving, f ** k)
+    if moving == 1:
+        return field, None
+    out = {}
+    for x, e in field.items():
+        num, den = sympy.fraction(sympy.cancel(sympy.together(e * moving)))
+        if den.free_symbols & changed:
+            raise Unsupported(f"right-hand side of {x}': no common denominator")
+        out[x] = num / den
+    return out, sympy.expand(moving)
 
 
 class Reciprocals:

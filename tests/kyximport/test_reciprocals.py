@@ -47,7 +47,7 @@ End.
 
 ArchiveEntry "unsupported: the ODE changes the divisor"
 ProgramVariables Real x; Real z; End.
-Problem x = 1 & z = 1 -> [{x' = 1/z, z' = 1}] x >= 1
+Problem x = 1 & z = 1 -> [{x' = 1, z' = 1}] x/z > 0
 End.
 End.
 
@@ -83,7 +83,7 @@ def test_conversion_makes_reciprocals_with_facts_and_a_premise():
     assert all(e.is_polynomial() for e in spring.modes[0].field.values())
     assert spring.dl_names[d] == "(1/m)"
     assert isinstance(items["unsupported: the ODE changes the divisor"], Skipped)
-    assert "which the ODE changes" in items[
+    assert "whose sign the precondition does not fix" in items[
         "unsupported: the ODE changes the divisor"].reason
     # a divisor whose sign the precondition fixes (B > 0) stays a box problem, as before
     box = convert_archive(r"""ArchiveEntry "b"
@@ -179,3 +179,38 @@ def test_box_assignments_with_divisions_and_min_max_abs():
     assert v["true (not proved): y stays 0 whatever 1/0 is"].verdict == "not_proved"
     assert v["false: min in an assignment"].verdict == "false"
     assert v["false: a divisor positive by its form"].verdict == "false"
+
+
+RESCALED = r"""
+ArchiveEntry "true: rescaled"
+ProgramVariables Real x; Real z; End.
+Problem x + z = 0 & z > 0 -> [{x' = -x/z^2, z' = -z/z^2 & z^2 > 0}] x + z = 0
+End.
+End.
+
+ArchiveEntry "not proved: rescaled, the denominator may vanish"
+ProgramVariables Real x; Real z; End.
+Problem x = 1 & z = 1 -> [{x' = 1/z, z' = -1}] x >= 1
+End.
+End.
+
+ArchiveEntry "false: rescaled"
+ProgramVariables Real x; Real z; End.
+Problem x = 0 & z = 1 -> [{x' = -1/z, z' = 0 & z > 0}] x >= -1
+End.
+End.
+"""
+
+
+@pytest.mark.slow
+def test_a_denominator_the_ode_changes_is_rescaled_only_where_the_domain_shows_it_positive():
+    items = convert_archive(RESCALED, "t.kyx")
+    first = items[0]
+    assert isinstance(first, Imported) and first.premises[0][0] == "rescaled/flow"
+    assert all(e.is_polynomial() for e in first.modes[0].field.values())
+    out, interrupted = check_imported(items, jobs=1, timeout=5)
+    assert not interrupted
+    v = {o.entry: o for o in out}
+    assert v["true: rescaled"].verdict == "proved", v["true: rescaled"].reason
+    assert v["not proved: rescaled, the denominator may vanish"].verdict == "not_proved"
+    assert v["false: rescaled"].verdict in ("false", "not_proved")
