@@ -13,8 +13,10 @@ Definitions (``Real sq(Real x) = x^2;``, ``Bool p(Real x) <-> x > 0;``) are expa
 ``definitions`` (see :func:`definitions_table`).  A definition's parameters are substituted by the
 translated arguments (simultaneously, so definitions may not capture).
 
-Everything else raises :class:`Unsupported` with a reason that says what was found:
-non-polynomial functions (``abs``, ``min``, ``max``, ``sqrt``, ``exp``, ``sin``, ... and any
+``piecewise=True``: ``abs``, ``min``, ``max`` become sympy's unevaluated Abs, Min, Max (for
+kyx/eliminate.py to split into cases).  Everything else raises :class:`Unsupported` with a
+reason that says what was found: non-polynomial functions (``abs``, ``min``, ``max`` without
+``piecewise``, ``sqrt``, ``exp``, ``sin``, ... and any
 uninterpreted function with arguments), ``x^y`` with a non-numeric exponent, differential symbols
 ``x'`` and differentials ``(t)'``, modalities ``[a]P``/``<a>P``, quantifiers (sympy's
 boolean algebra has none; the backends decide quantifier-free formulas) and exercise blanks.

@@ -8,9 +8,13 @@ and ``if`` as ``{?F; a} ++ {?!F; b}``)::
 
 * ``pre`` may be a chain ``A -> B -> [..]P`` (read as ``A & B``) or absent; ``pre`` and ``post``
   must be first-order real arithmetic (no modality, no quantifier).
-* right-hand sides, domains, pre and post must be polynomial (division only by non-zero
-  constants); differential program constants, uninterpreted functions and the ``kyx.math``
-  functions (``abs``, ``min``, ``sqrt``, ...) are reported as unsupported.
+* right-hand sides, domains, pre and post must be polynomial, but for divisions by terms no
+  ODE changes (a reciprocal parameter and its fact ``q*d = 1``, with the premise that the
+  precondition shows ``q != 0``: reciprocals.py) and right-hand sides with a common
+  denominator the domain shows positive (time rescaling, with that premise); ``min``,
+  ``max`` and ``abs`` outside right-hand sides are split into cases (kyx/eliminate.py, exact);
+  differential program constants, uninterpreted functions and the other ``kyx.math``
+  functions (``sqrt``, ``exp``, ...) are reported as unsupported.
 * one ODE: tests before it join the precondition (``[?G; a]P`` is ``G -> [a]P``), tests after it
   the postcondition (``[a; ?T]P`` is ``[a](T -> P)``) -- both exact.
 * a loop: each branch is ``?G*; ODE; ?T*``; a branch of tests only changes no state and is
@@ -24,7 +28,9 @@ and ``if`` as ``{?F; a} ++ {?!F; b}``)::
   choices outside a loop, nested loops, boxes in the pre- and postcondition, ``\forall`` --
   becomes a :class:`BoxProblem` (no spec; check-kyx decides it by the rules of
   prove/programs.py, see boxcheck.py); division by a symbol whose sign the precondition fixes
-  (``B > 0``, constant along the program) is multiplied out exactly (to_sympy.clear_denominators).
+  (``B > 0``, constant along the program) is multiplied out exactly (to_sympy.clear_denominators);
+  a division in an assignment or an ODE right-hand side runs under a test that its divisor is
+  non-zero, with a branch that over-approximates the rest for proofs (_DLReader.nonzero).
   Hybrid games, diamonds and equivalences of modal formulas are listed with the reason.
 
 Variables.  A symbol with an ODE in some mode is a state variable (its right-hand side is 0 in
@@ -40,7 +46,7 @@ the ODE (one ODE: a chain of differential cuts, each proved under the previous o
 arguments of ``loop(...)`` and of ``dC(...)``/``diffInvariant(...)`` in the tactics; then the
 obvious guesses: the postcondition, the precondition, both, and (one ODE) the domain.
 
-One piece (about 960 lines): the shapes an entry may take and their translation read as one case
+One piece (about 1150 lines): the shapes an entry may take and their translation read as one case
 analysis (convert_entry is a short driver over one helper per step: definitions, program shape,
 ODEs, candidates, parameters).
 """
