@@ -228,6 +228,14 @@ class Skipped:
 
 # --------------------------------------------------------------------------------- helpers
 
+def _ast_conjuncts(f) -> list:
+    """The conjuncts of a dL formula's top ``&`` chain (translated one by one: a division in
+    one conjunct does not taint the others, see _Translator.divided)."""
+    if isinstance(f, A.BinaryFormula) and f.op == "&":
+        return _ast_conjuncts(f.left) + _ast_conjuncts(f.right)
+    return [f]
+
+
 def _conjuncts(f) -> list:
     if f is sympy.true:
         return []
@@ -445,15 +453,22 @@ class _Translator:
     table: _SymbolTable
     defs: dict
     divisors: list = field(default_factory=list)   # of the rational terms (to_sympy)
+    # the conjuncts of formulas that divided by a term as written (sympy may have cancelled
+    # it: x^2/x = 1 reads x = 1): never a hypothesis of a premise that a divisor is non-zero
+    divided: set = field(default_factory=set)
 
     def formula(self, ast, what, polynomial=True):
         """A formula, an :class:`Unsupported` error prefixed with ``what`` (``polynomial=False``:
         rational terms kept, see to_sympy, their divisors collected); ``min``, ``max``, ``abs``
         eliminated by exact case splits (kyx/eliminate.py)."""
+        before = len(self.divisors)
         f = _where(what, formula_to_sympy, ast, self.table, definitions=self.defs,
                    polynomial=polynomial, divisors=None if polynomial else self.divisors,
                    piecewise=True)
-        return _where(what, eliminate_min_max_abs, f)
+        f = _where(what, eliminate_min_max_abs, f)
+        if len(self.divisors) > before:
+            self.divided.update(_conjuncts(f))
+        return f
 
     def term(self, ast, what, polynomial=True):
         """A term, an :class:`Unsupported` error prefixed with ``what`` (``polynomial=False``
@@ -680,7 +695,8 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
 
     pres, prog, post_ast = _split_problem(entry.problem)
     notes: list[str] = []
-    pre_parts = [tr.formula(p, "precondition", polynomial=False) for p in pres]
+    pre_parts = [tr.formula(c, "precondition", polynomial=False)
+                 for p in pres for c in _ast_conjuncts(p)]
     post = tr.formula(post_ast, "postcondition", polynomial=False)
     shape = _program_shape(A.expand_if(_expand_programs(prog, progs)), notes)
     loop = shape.loop
@@ -722,12 +738,14 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
                     notes=notes, dl_names=dl_names, premises=premises)
 
 
-def _rescaling_premise(m: Mode, L, moving: list, pre, state: set) -> tuple:
+def _rescaling_premise(m: Mode, L, moving: list, pre, state: set, divided: set) -> tuple:
     """(name, formula, description): along the runs of ``m`` the time-rescaling factor ``L``
     is positive and the divisors that vary are non-zero -- from what holds at every state of
-    a run: the parameter conjuncts of ``pre`` and the domain (those that divide by nothing)."""
+    a run: the parameter conjuncts of ``pre`` and the domain (those that divide by nothing,
+    as written: not in ``divided``)."""
     H = [h for h in _conjuncts(pre) if h.free_symbols and not h.free_symbols & state]
-    H = sympy.And(*[h for h in H + _conjuncts(m.domain) if not has_division(h)])
+    H = sympy.And(*[h for h in H + _conjuncts(m.domain)
+                    if not has_division(h) and h not in divided])
     goal = ([sympy.Gt(L, 0)] if L is not None else []) + [sympy.Ne(q, 0)
                                                           for q in dict.fromkeys(moving)]
     return (f"rescaled/{m.name}", sympy.Implies(H, sympy.And(*goal)),
@@ -745,14 +763,15 @@ def _reciprocals(tr: _Translator, pre, post, modes: tuple, state: list, notes: l
     for m in modes:
         fld, L = rescaled_field(m.field, set(state))
         if L is not None or moving:
-            premises.append(_rescaling_premise(m, L, moving, pre, set(state)))
+            premises.append(_rescaling_premise(m, L, moving, pre, set(state), tr.divided))
             notes.append(f"Time rescaled in {m.name} by {to_infix(L if L is not None else sympy.Integer(1))} (the same states "
                          f"are reached where it is positive; the time of a counterexample "
                          f"run is the rescaled one).")
             m = dataclasses.replace(m, field=fld)
         out.append(m)
     modes = tuple(out)
-    premise = rec.premise([q for q in tr.divisors if q not in moving], _conjuncts(pre))
+    premise = rec.premise([q for q in tr.divisors if q not in moving],
+                          [h for h in _conjuncts(pre) if h not in tr.divided])
     pre = rec.formula(pre, "precondition")
     post = rec.formula(post, "postcondition")
     modes = tuple(dataclasses.replace(

@@ -38,6 +38,13 @@ Problem c^2 <= 1 & x = 0 -> [{x' = 1}] x*c/c >= 0
 End.
 End.
 
+ArchiveEntry "not proved: m^2/m = 1 (read m = 1) holds at m = 0 when 0/0 is 1"
+Definitions Real m; End.
+ProgramVariables Real x; End.
+Problem m^2/m = 1 & x = m - 1 -> [{x' = 0}] x >= 0
+End.
+End.
+
 ArchiveEntry "true: a division in the precondition, a square divisor"
 Definitions Real r; End.
 ProgramVariables Real x; Real a; End.
@@ -105,7 +112,8 @@ def test_verdicts_never_rest_on_an_assumed_divisor():
     assert v["false: the spring swings past 1/2"].verdict in ("false", "not_proved", "unknown")
     assert v["false: max in the postcondition"].verdict in ("false", "not_proved", "unknown")
     for name in ["not proved: the divisor may be 0",
-                 "not proved: c/c is 1 only where c is not 0"]:
+                 "not proved: c/c is 1 only where c is not 0",
+                 "not proved: m^2/m = 1 (read m = 1) holds at m = 0 when 0/0 is 1"]:
         assert v[name].verdict == "not_proved", (name, v[name].reason)
         assert "divisor non-zero" in v[name].reason
         assert sympy.Rational(v[name].counterexample["c" if "c/c" in name else "m"]) == 0
