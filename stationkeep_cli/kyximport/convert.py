@@ -770,8 +770,12 @@ def _reciprocals(tr: _Translator, pre, post, modes: tuple, state: list, notes: l
             m = dataclasses.replace(m, field=fld)
         out.append(m)
     modes = tuple(out)
-    premise = rec.premise([q for q in tr.divisors if q not in moving],
-                          [h for h in _conjuncts(pre) if h not in tr.divided])
+    # every factor that gets a reciprocal (the constant factors of varying divisors too: their
+    # fact joins the precondition, which must not lose a state where one is 0)
+    constant = [q for q in tr.divisors if q not in moving] + [
+        f ** k for q in moving for f, k in sympy.factor_list(sympy.expand(q))[1]
+        if not f.free_symbols & set(state)]
+    premise = rec.premise(constant, [h for h in _conjuncts(pre) if h not in tr.divided])
     pre = rec.formula(pre, "precondition")
     post = rec.formula(post, "postcondition")
     modes = tuple(dataclasses.replace(
