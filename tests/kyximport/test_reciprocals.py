@@ -202,6 +202,14 @@ Problem x = 1 & z = 1 -> [{x' = 1/z, z' = -1}] x >= 1
 End.
 End.
 
+ArchiveEntry "false: m may be 0 in a loop state that never reaches the rescaled mode"
+Definitions Real m; End.
+ProgramVariables Real x; Real z; End.
+Problem m >= 0 & z = 1 & x = m ->
+  [{{?x > 5; {x' = 1/(m*z), z' = 0 & z > 0}} ++ {?x <= 5; {x' = 1}}}*] x != 0
+End.
+End.
+
 ArchiveEntry "false: rescaled"
 ProgramVariables Real x; Real z; End.
 Problem x = 0 & z = 1 -> [{x' = -1/z, z' = 0 & z > 0}] x >= -1
@@ -222,3 +230,5 @@ def test_a_denominator_the_ode_changes_is_rescaled_only_where_the_domain_shows_i
     assert v["true: rescaled"].verdict == "proved", v["true: rescaled"].reason
     assert v["not proved: rescaled, the denominator may vanish"].verdict == "not_proved"
     assert v["false: rescaled"].verdict in ("false", "not_proved")
+    loop = v["false: m may be 0 in a loop state that never reaches the rescaled mode"]
+    assert loop.verdict in ("false", "not_proved"), loop.reason
