@@ -8,7 +8,10 @@ from ``H1 & ... -> C``.  Its counterexamples lie in the set where every top-leve
 positive definite (a quadratic atom: ``|x_i - c_i| <= sqrt(r (A^-1)_ii)``, rounded up to a
 rational), or a sum of positive multiples of even powers of affine terms in one variable
 each, read off the formula as written (``(x-9)^2 + (y-20)^20 <= 4``: each power is at most the
-bound minus the others' least values) -- ``F`` holds everywhere iff it holds on that box, which
+bound minus the others' least values), and projections of such atoms through the bounds of
+the other symbols (``5 <= x <= 35 & 4 y^2 + 40 y <= 8 x^2 - 320 x + 5133`` bounds y; hull
+consistency as in Benhamou, Goualard, Granvilliers & Puget, "Revising hull and box
+consistency", ICLP 1999) -- ``F`` holds everywhere iff it holds on that box, which
 is decided by the method of Moore, Kearfott & Cloud, *Introduction to Interval Analysis* (SIAM,
 2009), ch. 5 and 8 (branch and bound; the centred form, their sec. 6.4):
 
@@ -29,6 +32,9 @@ is decided by the method of Moore, Kearfott & Cloud, *Introduction to Interval A
 
 Not applicable (``None``) when some variable is not bounded, or an atom is not a polynomial
 with rational coefficients.  Exact arithmetic only: Python integers and fractions.
+
+One piece (about 600 lines): the bounding box, the polynomials in box coordinates and the
+search are the stages of one decision and share its representation (integer polynomials).
 """
 from __future__ import annotations
 
@@ -362,6 +368,9 @@ def bounding_box(f, syms: list) -> list | None:
         return None                                 # some symbol in no negated disjunct
     for a in atoms:
         _intersect(box, _atom_bounds(a, tuple(syms)))
+    for _ in range(n):                      # bounds through the bounds of other symbols
+        if not _projected(atoms, syms, box):
+            break
     out = []
     for i in range(n):
         lo, hi = box.get(i, (None, None))
@@ -369,6 +378,60 @@ def bounding_box(f, syms: list) -> list | None:
             return None
         out.append((lo, max(lo, hi)))
     return out
+
+
+def _bounded(box: dict, i: int) -> bool:
+    lo, hi = box.get(i, (None, None))
+    return lo is not None and hi is not None
+
+
+def _projected(atoms: list, syms: list, box: dict) -> bool:
+    """One round of projection (hull consistency, as in HC4): an atom ``s <= 0`` on the set
+    with ``s = a (x_v - c)^(2m) + h`` (no term mixing ``x_v`` with others), ``h`` over
+    symbols already bounded: ``a (x_v - c)^(2m) <= -min h`` over their box.  -> whether a
+    symbol got its first bounds."""
+    n = len(syms)
+    grew = False
+    for a in atoms:
+        t = _fraction_terms(a.lhs - a.rhs, syms)
+        if not t:
+            continue
+        for s in _upper_forms(t, _NEGATED[a.rel_op]):
+            for v in range(n):
+                if _bounded(box, v) or not any(m[v] for m in s):
+                    continue
+                own = {m: c for m, c in s.items() if m[v]}
+                rest = {m: c for m, c in s.items() if not m[v]}
+                if any(sum(1 for k in m if k) > 1 for m in own):
+                    continue
+                others = {i for m in rest for i in range(n) if m[i]}
+                if not all(_bounded(box, i) for i in others):
+                    continue
+                low = _lower_bound(rest, box)
+                own[(0,) * n] = low
+                found = _power_sum_bounds(own, n)
+                if v in found:
+                    _intersect(box, {v: found[v]})
+                    grew = True
+    return grew
+
+
+def _lower_bound(t: dict, box: dict) -> Fraction:
+    """A lower bound of the polynomial ``t`` on the box (monomial by monomial, exact)."""
+    total = Fraction(0)
+    for m, c in t.items():
+        lo = hi = Fraction(1)
+        for i, k in enumerate(m):
+            if k:
+                a, b = box[i]
+                ends = [a ** k, b ** k]
+                p_lo, p_hi = min(ends), max(ends)
+                if k % 2 == 0 and a < 0 < b:
+                    p_lo = Fraction(0)
+                prods = [lo * p_lo, lo * p_hi, hi * p_lo, hi * p_hi]
+                lo, hi = min(prods), max(prods)
+        total += c * lo if c > 0 else c * hi
+    return total
 
 
 def _dyadic_outward(lo: Fraction, hi: Fraction) -> tuple:
