@@ -210,6 +210,12 @@ Problem m >= 0 & z = 1 & x = m ->
 End.
 End.
 
+ArchiveEntry "true: a rational field, its denominators positive everywhere"
+ProgramVariables Real x; Real y; End.
+Problem x^2 + y^2 <= 1 -> [{x' = -x/(1 + x^2), y' = -y/(1 + x^2 + y^2)}] x^2 + y^2 <= 1
+End.
+End.
+
 ArchiveEntry "false: rescaled"
 ProgramVariables Real x; Real z; End.
 Problem x = 0 & z = 1 -> [{x' = -1/z, z' = 0 & z > 0}] x >= -1
@@ -228,6 +234,8 @@ def test_a_denominator_the_ode_changes_is_rescaled_only_where_the_domain_shows_i
     assert not interrupted
     v = {o.entry: o for o in out}
     assert v["true: rescaled"].verdict == "proved", v["true: rescaled"].reason
+    rational = v["true: a rational field, its denominators positive everywhere"]
+    assert rational.verdict == "proved", rational.reason
     assert v["not proved: rescaled, the denominator may vanish"].verdict == "not_proved"
     assert v["false: rescaled"].verdict in ("false", "not_proved")
     loop = v["false: m may be 0 in a loop state that never reaches the rescaled mode"]
