@@ -240,3 +240,11 @@ def test_a_denominator_the_ode_changes_is_rescaled_only_where_the_domain_shows_i
     assert v["false: rescaled"].verdict in ("false", "not_proved")
     loop = v["false: m may be 0 in a loop state that never reaches the rescaled mode"]
     assert loop.verdict in ("false", "not_proved"), loop.reason
+
+
+def test_a_divisor_that_may_be_0_is_never_assumed_non_zero():
+    items = [it for it in convert_archive(ARCHIVE, "r.kyx") if it.entry.startswith("not proved")]
+    out, interrupted = check_imported(items, jobs=1, timeout=5)
+    assert not interrupted and len(out) == 3
+    for o in out:
+        assert o.verdict == "not_proved" and o.premise == "premise/divisors", (o.entry, o.reason)
