@@ -387,9 +387,9 @@ def _bounded(box: dict, i: int) -> bool:
 
 def _projected(atoms: list, syms: list, box: dict) -> bool:
     """One round of projection (hull consistency, as in HC4): an atom ``s <= 0`` on the set
-    with ``s = a (x_v - c)^(2m) + h`` (no term mixing ``x_v`` with others), ``h`` over
-    symbols already bounded: ``a (x_v - c)^(2m) <= -min h`` over their box.  -> whether a
-    symbol got its first bounds."""
+    with ``s = a (x_v - c)^(2m) + h`` or ``s = a x_v + h`` (no term mixing ``x_v`` with
+    others), ``h`` over symbols already bounded: ``a (x_v - c)^(2m) <= -min h`` (``a x_v <=
+    -min h``) over their box.  -> whether a bound was found."""
     n = len(syms)
     grew = False
     for a in atoms:
@@ -408,8 +408,13 @@ def _projected(atoms: list, syms: list, box: dict) -> bool:
                 if not all(_bounded(box, i) for i in others):
                     continue
                 low = _lower_bound(rest, box)
-                own[(0,) * n] = low
-                found = _power_sum_bounds(own, n)
+                if len(own) == 1 and sum(next(iter(own))) == 1:      # a x_v + h <= 0
+                    coef = next(iter(own.values()))
+                    end = -low / coef
+                    found = {v: (None, end) if coef > 0 else (end, None)}
+                else:
+                    own[(0,) * n] = low
+                    found = _power_sum_bounds(own, n)
                 if v in found:
                     _intersect(box, {v: found[v]})
                     grew = True

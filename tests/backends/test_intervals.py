@@ -22,6 +22,7 @@ BOX = (Q(-1) <= a) & (a <= Q(-1, 2)) & (Q(1) <= y) & (y <= Q(3, 2))
 BOX_P = a**8 * y**2 - 2 * a**3 * y**5 + y**8 / 10 - a * y          # in [0.85, 21.5] on BOX
 BALL = (1 + x)**2 + (-2 + y)**2 <= Q(4, 25)
 BALL_P = x**10 + 3 * x**3 * y**7 - y**10 / 20 + x * y              # max about -59.9 on BALL
+WEDGE = (0 <= x) & (x <= 1) & (y >= 0) & (y <= 2 * x)                 # y by projection
 DOMAIN = (5 <= x) & (x <= 35) & (5133 + 8 * (x - 40) * x >= 4 * y * (10 + y))  # y by projection
 
 TRUE = {
@@ -33,6 +34,7 @@ TRUE = {
     "ball-decimal-margin": sympy.Implies(x**2 + y**2 <= 1, x + y <= Q(3, 2)),
     "two-conclusions": sympy.Implies(BALL, (BALL_P <= -50) & (x <= Q(-1, 2))),
     "projected": sympy.Implies(DOMAIN, y <= 26),                        # y <= 25.96...
+    "projected-linear": sympy.Implies(WEDGE, x**6 + y**6 <= 65),        # 65 at (1, 2)
 }
 FALSE = {
     "box-degree-10": sympy.Implies(BOX, BOX_P <= 21),
@@ -41,6 +43,7 @@ FALSE = {
     "ball-decimal-margin": sympy.Implies(x**2 + y**2 <= 1, x + y <= Q(7, 5)),
     "box-centre": sympy.Implies(BOX, BOX_P < 3),
     "projected": sympy.Implies(DOMAIN, y <= 25),
+    "projected-linear": sympy.Implies(WEDGE, x**6 + y**6 <= 63),
 }
 
 
