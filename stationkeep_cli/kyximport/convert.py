@@ -738,6 +738,17 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
                     notes=notes, dl_names=dl_names, premises=premises)
 
 
+def _pinned(conjuncts: list, state: set) -> dict:
+    """Parameter -> the non-zero number a conjunct ``p = c`` (either way round) pins it to."""
+    out = {}
+    for h in conjuncts:
+        if isinstance(h, sympy.Eq):
+            for a, b in ((h.lhs, h.rhs), (h.rhs, h.lhs)):
+                if a.is_Symbol and a not in state and b.is_Rational and b != 0:
+                    out[a] = b
+    return out
+
+
 def _rescaling_premise(m: Mode, L, moving: list, pre, state: set, divided: set) -> tuple:
     """(name, formula, description): along the runs of ``m`` the time-rescaling factor ``L``
     is positive and the divisors that vary are non-zero -- from what holds at every state of
@@ -757,7 +768,8 @@ def _reciprocals(tr: _Translator, pre, post, modes: tuple, state: list, notes: l
     """The entry with its divisions by constants of the ODE replaced by reciprocal
     parameters, its fields with varying denominators rescaled (reciprocals.py) -> (pre with
     the reciprocals' facts, post, modes, the premises)."""
-    rec = Reciprocals(tr.table, set(state))
+    clean = [h for h in _conjuncts(pre) if h not in tr.divided]
+    rec = Reciprocals(tr.table, set(state), _pinned(clean, set(state)))
     moving = [q for q in tr.divisors if sympy.expand(q).free_symbols & set(state)]
     premises, out = [], []
     for m in modes:
@@ -775,7 +787,7 @@ def _reciprocals(tr: _Translator, pre, post, modes: tuple, state: list, notes: l
     constant = [q for q in tr.divisors if q not in moving] + [
         f ** k for q in moving for f, k in sympy.factor_list(sympy.expand(q))[1]
         if not f.free_symbols & set(state)]
-    premise = rec.premise(constant, [h for h in _conjuncts(pre) if h not in tr.divided])
+    premise = rec.premise(constant, clean)
     pre = rec.formula(pre, "precondition")
     post = rec.formula(post, "postcondition")
     modes = tuple(dataclasses.replace(

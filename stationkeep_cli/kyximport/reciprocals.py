@@ -78,9 +78,12 @@ class Reciprocals:
     """The reciprocal symbols of one entry.  ``table`` is convert's symbol table (dL name ->
     symbol, with ``taken`` spec names); ``changed`` the symbols some ODE changes."""
 
-    def __init__(self, table, changed: set):
+    def __init__(self, table, changed: set, pinned: dict | None = None):
         self.table = table
         self.changed = set(changed)
+        # factor -> its non-zero value where the precondition pins it (m = 5): 1/5 is used
+        # for it, no reciprocal (exact wherever the precondition holds: m is constant)
+        self.pinned = dict(pinned or {})
         self.of: dict = {}            # irreducible factor -> its reciprocal symbol
         self.divisors: list = []      # the written divisors of the premise
 
@@ -121,7 +124,10 @@ class Reciprocals:
             k = -p.exp
             value = sympy.Integer(1) / coeff ** k
             for f, e_f in factors:
-                value *= self.symbol(f) ** (e_f * k)
+                if f in self.pinned:
+                    value /= self.pinned[f] ** (e_f * k)
+                else:
+                    value *= self.symbol(f) ** (e_f * k)
             swap[p] = value
         out = sympy.expand(e.xreplace(swap))
         if has_division(out):
