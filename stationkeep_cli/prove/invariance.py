@@ -163,8 +163,9 @@ _COFACTORS: dict = {}    # (p, field, ideal, gens) -> _cofactor's answer, in thi
 
 def _cofactor(p, ode: ODE, gens) -> sympy.Expr | None:
     """q with p' = q*p + r, r reduced by p and the invariant ideal (None when q = 0); kept
-    per process (the short and the full pass of a candidate ask again)."""
-    key = (p, tuple(ode.field.items()), tuple(ode.ideal), tuple(gens))
+    per process (the short and the full pass of a candidate ask again).  Only a candidate:
+    the dbx premise with q is decided like any other."""
+    key = (p, tuple(ode.field.items()), tuple(ode.ideal), tuple(gens), ode.domain)
     if key not in _COFACTORS:
         if len(_COFACTORS) >= 4096:
             _COFACTORS.clear()
@@ -176,12 +177,49 @@ def _divided(p, ode: ODE, gens) -> sympy.Expr | None:
     dp = lie_derivative(p, ode.field)
     if dp == 0:
         return None
+    q, exact = _quotient(dp, p, ode, gens)
+    if not exact:
+        # the domain's definitions (y = x^2 with y in no other side) substituted first: on
+        # the domain p' and p are those normal forms, so a q dividing them is as good there
+        defs = _definitions(ode.domain)
+        if defs:
+            q2, exact2 = _quotient(sympy.expand(dp.xreplace(defs)),
+                                   sympy.expand(p.xreplace(defs)), ode, gens)
+            if exact2:
+                q = q2
+    return q
+
+
+def _quotient(dp, p, ode: ODE, gens) -> tuple:
+    """(q, the remainder is 0): the quotient of dp by p, reduced with the invariant ideal (q
+    None when it is 0 or p cannot divide; an inexact q still serves dbx's inequality forms)."""
+    if p == 0 or not p.free_symbols:
+        return None, False
     try:
-        quotients, _ = sympy.reduced(dp, [p, *ode.ideal], *gens, order="grevlex")
+        quotients, r = sympy.reduced(dp, [p, *ode.ideal], *gens, order="grevlex")
     except (sympy.PolynomialError, sympy.polys.polyerrors.PolificationFailed):
-        return None
+        return None, False
     q = sympy.expand(quotients[0])
-    return None if q == 0 else q
+    return (None if q == 0 else q), r == 0 and q != 0
+
+
+def _definitions(domain) -> dict:
+    """``v -> g`` for the domain's top-level equations ``v = g`` (v a symbol with a number
+    coefficient, g free of v), each applied to the ones before (no cycles)."""
+    out: dict = {}
+    for a in sympy.And.make_args(domain):
+        if not isinstance(a, sympy.Eq):
+            continue
+        e = sympy.expand(a.lhs - a.rhs).xreplace(out)
+        for v in sorted(e.free_symbols, key=lambda s: s.name):
+            c = e.coeff(v)
+            rest = sympy.expand(e - c * v)
+            if c.is_Number and c != 0 and v not in rest.free_symbols and v not in out:
+                g = sympy.expand(-rest / c)
+                out = {w: sympy.expand(t.xreplace({v: g})) for w, t in out.items()}
+                out[v] = g
+                break
+    return out
 
 
 def _dbx_formula(atom, q, field_):

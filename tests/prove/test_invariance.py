@@ -31,6 +31,10 @@ TRUE = [
     # Darboux inequality of the corpus ("Dynamics: Darboux inequality"): x+z >= 0 under
     # x' = x^2, z' = z*x + y with y = x^2 in the domain
     ({x: x ** 2, z: z * x + y}, sympy.Eq(y, x ** 2), x + z >= 0, "dbx"),
+    # the cofactor (x + 1) divides p' only once the domain's definition y = x^2 is put in
+    # (y' keeps y = x^2; the corpus's "Fractional Darboux equality" rescaled has this form)
+    ({x: y + x, y: 2 * x * (y + x), z: x * z + z}, sympy.Eq(y, x ** 2), sympy.Eq(x + z, 0),
+     "dbx"),
 ]
 
 FALSE = [
@@ -39,6 +43,8 @@ FALSE = [
     ({x: x ** 2}, sympy.true, x <= 1),
     ({x: x * (1 - y), y: y * (x - 1)}, sympy.true, sympy.And(x > 0, y > 1)),
     ({x: -y, y: x}, sympy.true, sympy.And(x >= 0, y >= 0)),
+    # as above with y = x^2 + 1: p' = (x + 1)*p + 1 on the domain, so x + z = 0 is left
+    ({x: y + x, y: 2 * x * (y + x), z: x * z + z}, sympy.Eq(y, x ** 2 + 1), sympy.Eq(x + z, 0)),
 ]
 
 
