@@ -86,9 +86,10 @@ INVARIANCE_BUDGET = 4
 # many times --timeout, nothing more is tried that could end so (the verdict is then unknown)
 ENTRY_BUDGET = 3
 # the shares of ENTRY_BUDGET (x --timeout) reserved for each phase, in order: the given
-# invariants (@invariant, tactics), the guesses (post, pre, ...), the generator; a phase the
-# entry does not have reserves nothing (its share goes to the others)
-PHASE_SHARES = (("given", 1.0), ("guesses", 0.5), ("generation", 1.5))
+# invariants (@invariant, tactics: their full-limit pass may need LZZ), the guesses (post,
+# pre, ...: tried at the short limit, they live on what the others leave), the generator; a
+# phase the entry does not have reserves nothing (its share goes to the others)
+PHASE_SHARES = (("given", 1.5), ("guesses", 0.0), ("generation", 1.5))
 # the short limit per obligation of the first pass over the candidates (and of the generator's
 # obligations): this share of --timeout, at least QUICK_MIN_S; the full --timeout only in the
 # second pass, for candidates that failed by a time limit alone (iterative deepening)
