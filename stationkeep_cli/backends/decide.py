@@ -76,6 +76,7 @@ from ..obligation import Obligation, Provenance
 from ..resources import cache_directory
 from .base import Result, Verdict, exact_sign, Undecided, falsifies
 from .intervals import INTERVAL_SHARE, decide_on_boxes
+from ..maths.algebraic import NOT_ALGEBRAIC
 from . import procs, wire
 from .procs import Child, become_subreaper, fork, kill_descendants, kill_tree
 from .simplify import (REVERSED, Simplifier, simplified_parts, simplify, split,  # noqa: F401
@@ -915,6 +916,8 @@ def _head_start(ob: Obligation, racers: list, choice: str, deadline: float):
         return None
     if r.verdict in (Verdict.PROVED, Verdict.REFUTED) or choice == "z3":
         return [r]
+    if r.verdict is Verdict.UNKNOWN and NOT_ALGEBRAIC in (r.reason or ""):
+        return [r]      # a number no backend reads (pi: maths/algebraic.py): no race for it
     return None
 
 

@@ -6,7 +6,9 @@ from __future__ import annotations
 import sympy
 from sympy.logic.boolalg import Boolean
 
-__all__ = ["defining_facts", "NotAlgebraic"]
+__all__ = ["defining_facts", "NotAlgebraic", "NOT_ALGEBRAIC"]
+
+NOT_ALGEBRAIC = "is not an algebraic number"   # the words of every backend's "unsupported"
 
 
 class NotAlgebraic(ValueError):
@@ -23,7 +25,7 @@ def defining_facts(value: sympy.Expr, sym: sympy.Symbol) -> Boolean:
     if value.is_Rational:
         return sympy.Eq(sym, value, evaluate=False)
     if value.free_symbols or value.has(sympy.pi, sympy.E, sympy.cos, sympy.sin, sympy.exp):
-        raise NotAlgebraic(f"{value} is not an algebraic number")
+        raise NotAlgebraic(f"{value} {NOT_ALGEBRAIC}")
     if value.is_real is False:
         raise NotAlgebraic(f"{value} is not real")
     x = sympy.Dummy("x")

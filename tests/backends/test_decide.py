@@ -243,6 +243,19 @@ def test_unknown_is_never_cached(tmp_path):
     assert not list(tmp_path.rglob("*.json"))
 
 
+def test_a_number_no_backend_reads_is_not_raced(tmp_path):
+    # pi is not algebraic: z3's head start says so, and no other backend is started for it
+    # (the race cost ~0.3 s of CPU for the same answer)
+    f = sympy.Implies(sympy.And(x > 0, x < 2 * sympy.pi), x * (x - 7) < 0)
+    with Decider("auto", timeout_s=5, cache_dir=tmp_path) as d:
+        r = d.decide([_ob(f)])[0]
+        assert r.verdict is Verdict.UNKNOWN and "not an algebraic number" in r.reason
+        assert r.backend == "z3"
+        # and a false one is not proved either
+        bad = d.decide([_ob(sympy.Implies(sympy.And(x > 0, x < 2 * sympy.pi), x < 3))])[0]
+        assert bad.verdict is not Verdict.PROVED
+
+
 def test_backend_choices(monkeypatch, tmp_path):
     with pytest.raises(ValueError, match="unknown backend"):
         Decider("nlsat")
