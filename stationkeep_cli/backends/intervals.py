@@ -28,7 +28,8 @@ is decided by the method of Moore, Kearfott & Cloud, *Introduction to Interval A
 - PROVED when every box is closed; never refuted from ranges: a counterexample is a box's
   centre where the formula is exactly false (its value there is the constant term, so this
   check is free), returned for the caller's exact re-check; UNKNOWN at the box budget or the
-  deadline.
+  deadline, and when a box ``MAX_DEPTH`` halvings small is still undecided (no margin there:
+  the search goes on as long again for a counterexample only, then stops).
 
 Not applicable (``None``) when some variable is not bounded, or an atom is not a polynomial
 with rational coefficients.  Exact arithmetic only: Python integers and fractions.
@@ -336,6 +337,19 @@ _BOUNDS: dict = {}          # (atom, symbols) -> its bounds (atoms recur across 
 _BOUNDS_MAX = 20000
 
 
+_TERMS: dict = {}           # (atom, symbols) -> its terms
+
+
+def _atom_terms(a, syms: tuple) -> dict | None:
+    key = (a, syms)
+    out = _TERMS.get(key, _TERMS)
+    if out is _TERMS:
+        if len(_TERMS) > _BOUNDS_MAX:
+            _TERMS.clear()
+        out = _TERMS[key] = _fraction_terms(a.lhs - a.rhs, list(syms))
+    return out
+
+
 def _atom_bounds(a, syms: tuple) -> dict:
     """The bounds on the set where the atom ``a`` is false: {i: (lo, hi)}."""
     key = (a, syms)
@@ -343,8 +357,8 @@ def _atom_bounds(a, syms: tuple) -> dict:
     if out is None:
         out = {}
         n = len(syms)
-        t = _fraction_terms(a.lhs - a.rhs, list(syms))
-        if t is not None and t:
+        t = _atom_terms(a, syms)
+        if t:
             op = _NEGATED[a.rel_op]
             _intersect(out, _affine_bounds(t, op, n))
             mixed = any(sum(1 for k in m if k) > 1 for m in t)
@@ -369,6 +383,9 @@ def bounding_box(f, syms: list) -> list | None:
     for a in atoms:
         _intersect(box, _atom_bounds(a, tuple(syms)))
     for _ in range(n):                      # bounds through the bounds of other symbols
+        if not any(_bounded(box, i) for i in range(n)) or all(_bounded(box, i)
+                                                             for i in range(n)):
+            break
         if not _projected(atoms, syms, box):
             break
     out = []
@@ -393,7 +410,7 @@ def _projected(atoms: list, syms: list, box: dict) -> bool:
     n = len(syms)
     grew = False
     for a in atoms:
-        t = _fraction_terms(a.lhs - a.rhs, syms)
+        t = _atom_terms(a, tuple(syms))
         if not t:
             continue
         for s in _upper_forms(t, _NEGATED[a.rel_op]):
@@ -562,8 +579,10 @@ def decide_on_boxes(f, *, deadline: float, max_boxes: int = MAX_BOXES) -> Interv
     centre, radius, polys = _normalised(atoms, box)
     least = [r / 2 ** MAX_DEPTH for r in radius]
     stack = [(centre, radius, tree, polys)]
-    count = 0
+    count, stuck = 0, 0           # stuck: boxes examined when the first one got too small
     while stack:
+        if stuck and count >= 2 * stuck:        # no proof now: a while for a counterexample
+            break
         if count >= max_boxes or time.monotonic() > deadline:
             why = "box budget" if count >= max_boxes else "time limit"
             return IntervalAnswer("unknown", f"intervals: {why} ({count} boxes, "
@@ -585,9 +604,9 @@ def decide_on_boxes(f, *, deadline: float, max_boxes: int = MAX_BOXES) -> Interv
                                   "the formula exactly", point, count)
         polys = {j: polys[j] for j in _atoms_of(node, set())}
         i = _split_variable(polys, radius, zero, least)
-        if i is None:
-            return IntervalAnswer("unknown", f"intervals: a box {MAX_DEPTH} halvings small "
-                                  "still undecided (no margin there)", boxes=count)
+        if i is None:             # left open: never closed, so never a proof
+            stuck = stuck or count
+            continue
         half = radius[i] / 2
         for sign in (1, -1):
             c = list(centre)
@@ -596,6 +615,9 @@ def decide_on_boxes(f, *, deadline: float, max_boxes: int = MAX_BOXES) -> Interv
             r[i] = half
             stack.append((c, r, node, {j: _substituted(q, i, sign, 1, 2)
                                        for j, q in polys.items()}))
+    if stuck:
+        return IntervalAnswer("unknown", f"intervals: a box {MAX_DEPTH} halvings small still "
+                              f"undecided (no margin there; {count} boxes)", boxes=count)
     return IntervalAnswer("proved", f"valid on a bounded set: every one of {count} boxes "
                           "closed by exact interval arithmetic", boxes=count)
 
