@@ -82,7 +82,8 @@ def independent_parts(problem: Problem) -> tuple[str, list] | None:
     for o in problem.odes:
         for x, rhs in o.field.items():
             if x in state:
-                _join(parent, [x] + sorted(sympy.sympify(rhs, strict=True).free_symbols & state, key=str))
+                terms = sympy.sympify(rhs, strict=True).free_symbols
+                _join(parent, [x] + sorted(terms & state, key=str))
         for d in sympy.And.make_args(o.domain):
             _join(parent, sorted(d.free_symbols & state, key=str))
     for a in sympy.And.make_args(problem.init):
@@ -114,7 +115,8 @@ def _part(problem: Problem, variables: tuple, posts: list, how: str) -> Part:
                  for o in problem.odes)
     own = [p for p in posts if _over(p, mine, state)]
     post = (sympy.Or if how == "or" else sympy.And)(*own) if own else sympy.true
-    used = set().union(*[sympy.sympify(e, strict=True).free_symbols for o in odes for e in o.field.values()],
+    used = set().union(*[sympy.sympify(e, strict=True).free_symbols
+                         for o in odes for e in o.field.values()],
                        restricted(problem.init).free_symbols, post.free_symbols)
     sub = replace(problem, odes=odes, init=restricted(problem.init), post=post,
                   post_domain=restricted(problem.post_domain), state=variables,
