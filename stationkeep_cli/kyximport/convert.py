@@ -771,6 +771,9 @@ def _reciprocals(tr: _Translator, pre, post, modes: tuple, state: list, notes: l
     clean = [h for h in _conjuncts(pre) if h not in tr.divided]
     rec = Reciprocals(tr.table, set(state), _pinned(clean, set(state)))
     moving = [q for q in tr.divisors if sympy.expand(q).free_symbols & set(state)]
+    for q in moving:                # as Reciprocals.constant_divisor says for the constant ones
+        if has_division(sympy.expand(q)):
+            raise Unsupported(f"division by {q}, which divides itself")
     premises, out = [], []
     for m in modes:
         fld, L = rescaled_field(m.field, set(state))

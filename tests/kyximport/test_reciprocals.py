@@ -248,3 +248,24 @@ def test_a_divisor_that_may_be_0_is_never_assumed_non_zero():
     assert not interrupted and len(out) == 3
     for o in out:
         assert o.verdict == "not_proved" and o.premise == "premise/divisors", (o.entry, o.reason)
+
+
+NESTED = r"""
+ArchiveEntry "a divisor the ODE changes that divides itself"
+ProgramVariables Real x; End.
+Problem x = 1 -> [{x' = -1/(1 + 1/x) & x > 0}] x >= 1
+End.
+End.
+
+ArchiveEntry "the next entry is still read"
+ProgramVariables Real x; End.
+Problem x = 1 -> [{x' = 1}] x >= 1
+End.
+End.
+"""
+
+
+def test_a_varying_divisor_with_a_division_inside_is_unsupported_not_a_crash():
+    items = convert_archive(NESTED, "n.kyx")
+    assert isinstance(items[0], Skipped) and items[0].verdict == "unsupported", items[0]
+    assert isinstance(items[1], Imported)
