@@ -11,6 +11,8 @@ when the runner kills the worker (the whole process tree).
 """
 from __future__ import annotations
 
+import time
+
 import sympy
 
 from ..backends.base import Result, Verdict
@@ -76,11 +78,15 @@ def _discharge(ob: Obligation, backend: str, timeout: float) -> Result:
     if known is not None:
         return replace(known, obligation_id=ob.id, seconds=0.0, cached=True)
     r = exactly_true(ob, expand=True) or _simplified_true(ob)
+    left = timeout
     if r is None and backend == "z3":          # as the decider does (auto, z3): bounded parts
         from ..backends.intervals import proved_on_boxes
+        start = time.monotonic()
         r = proved_on_boxes(ob, timeout, _SIMPLIFIER[0] if _SIMPLIFIER else None)
+        # the backends get what is left of the limit (the task is killed at limit + grace)
+        left = max(timeout - (time.monotonic() - start), 0.05)
     if r is None:
-        r = combine(ob, [b.check(ob, timeout) for b in _backends(backend)])
+        r = combine(ob, [b.check(ob, left) for b in _backends(backend)])
     if r.verdict in (Verdict.PROVED, Verdict.REFUTED):
         if len(_DECIDED) >= MEMO_MAX:
             _DECIDED.clear()
