@@ -635,11 +635,17 @@ class _Planner:
         m, r = found.pop(0) if short else (None, None)
         rm, run = found.pop(0) if simulate else (None, None)
         if rm is not None and run.certified:
+            # a time-rescaled field (convert: its premise 'L > 0' proved) reaches the same
+            # states at other times: the state is a real counterexample, the time is not
+            rescaled = any(name.startswith("rescaled/") for name, *_ in imp.premises)
+            when = (f"{run.time} in the rescaled time of {rm.name} (the original run reaches "
+                    f"the same state at another time)") if rescaled else str(run.time)
             return Outcome(verdict="false", backend=self._backend_text(),
                            reason=(f"a real counterexample run of {rm.name}: "
-                                   f"{run.reason}"),
+                                   f"{run.reason}"
+                                   + (" (times in the rescaled time)" if rescaled else "")),
                            counterexample={k: format_value(v) for k, v in run.state.items()},
-                           time=str(run.time), premise=f"run/{rm.name}", **base), None
+                           time=when, premise=f"run/{rm.name}", **base), None
         sim = (rm, run) if rm is not None else None
         if m is not None:
             return Outcome(verdict="false", backend=self._backend_text(),

@@ -269,3 +269,32 @@ def test_a_varying_divisor_with_a_division_inside_is_unsupported_not_a_crash():
     items = convert_archive(NESTED, "n.kyx")
     assert isinstance(items[0], Skipped) and items[0].verdict == "unsupported", items[0]
     assert isinstance(items[1], Imported)
+
+
+CLOCK = r"""
+ArchiveEntry "false: a clock under a rescaled field"
+ProgramVariables Real x; Real t; End.
+Problem x = 1 & t = 0 -> [{x' = -1/x, t' = 1 & x > 0}] t <= 1/4
+End.
+End.
+
+ArchiveEntry "true: the same clock bounded"
+ProgramVariables Real x; Real t; End.
+Problem x = 1 & t = 0 -> [{x' = -1/x, t' = 1 & x > 0}] t < 1/2
+End.
+End.
+"""
+
+
+def test_a_counterexample_run_of_a_rescaled_field_says_its_time_is_rescaled():
+    # x' = -1/x rescaled by x: x' = -1, t' = x; x = sqrt(1 - 2t) reaches 0 at t = 1/2, so
+    # t <= 1/4 is false (a real initial state) and t < 1/2 true; the run found is the
+    # rescaled one, whose times are not the original run's
+    out, interrupted = check_imported(convert_archive(CLOCK, "c.kyx"), jobs=1, timeout=5)
+    assert not interrupted
+    v = {o.entry: o for o in out}
+    bad = v["false: a clock under a rescaled field"]
+    assert bad.verdict == "false", bad.reason
+    assert bad.counterexample == {"x": "1", "t": "0"}
+    assert "rescaled time" in bad.time and "rescaled time" in bad.reason
+    assert v["true: the same clock bounded"].verdict == "proved"
