@@ -50,6 +50,8 @@ __all__ = ["IntervalAnswer", "decide_on_boxes", "proved_on_boxes", "bounding_box
            "MAX_DEPTH", "INTERVAL_SHARE"]
 
 MAX_BOXES = 20000          # boxes examined at most, then UNKNOWN
+WIDE = 6                   # above this many variables halving one at a time rarely closes a
+WIDE_BOXES = 64            # box (2^n boxes to halve them all): a few boxes only, then UNKNOWN
 INTERVAL_SHARE = 0.5       # of an obligation's time limit, at most, in ``proved_on_boxes``
 MAX_DEPTH = 24             # halvings of one variable at most (a box that small undecided:
                            # no margin there, e.g. the conclusion touches the hypothesis)
@@ -574,6 +576,10 @@ def decide_on_boxes(f, *, deadline: float, max_boxes: int = MAX_BOXES) -> Interv
     except _NotPolynomial:
         return None
     box = [_dyadic_outward(lo, hi) for lo, hi in box]
+    if len(syms) > WIDE:
+        # a 14-variable box cost 2.5 s of every premise (half its limit) before z3, which
+        # proves such parts in milliseconds: a margin on the first boxes, or the solvers
+        max_boxes = min(max_boxes, WIDE_BOXES)
     ops = [op for op, _ in atoms]
     zero = (0,) * len(syms)
     centre, radius, polys = _normalised(atoms, box)

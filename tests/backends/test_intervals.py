@@ -106,6 +106,20 @@ def test_a_passed_deadline_or_no_margin_gives_unknown():
     assert r.verdict != "proved"
 
 
+def test_a_wide_box_gets_a_few_boxes_only():
+    # 10 variables: halving one at a time closes nothing soon (2^10 boxes to halve them all);
+    # the search stops after WIDE_BOXES (z3 proves such parts fast) -- a wide part with a
+    # margin on the first box is still proved
+    from stationkeep_cli.backends.intervals import WIDE_BOXES
+    xs = sympy.symbols("u0:10", real=True)
+    box = sympy.And(*[(0 <= u) & (u <= 1) for u in xs])
+    tight = simplify(sympy.Implies(box, sum((u - Q(1, 2)) ** 2 for u in xs) <= Q(5, 2)))
+    r = decide_on_boxes(tight, deadline=time.monotonic() + 20)
+    assert r.verdict != "counterexample" and r.boxes <= WIDE_BOXES
+    easy = simplify(sympy.Implies(box, sum(xs) <= 11))
+    assert decide_on_boxes(easy, deadline=time.monotonic() + 20).verdict == "proved"
+
+
 def test_through_the_decider_the_backend_is_intervals(tmp_path):
     obs = [_ob(TRUE["ball-degree-10"], "true"), _ob(FALSE["ball-degree-10"], "false")]
     with Decider("z3", timeout_s=10, jobs=1, cache_dir=tmp_path) as d:
