@@ -12,6 +12,8 @@ are produced (annotations, tactic hints, then guesses).
 """
 from __future__ import annotations
 
+import time
+
 import sympy
 
 from ..backends.base import Result, Verdict, format_value
@@ -146,9 +148,12 @@ def _printer(names: dict):
 
 
 def plan_box_entry(problem: BoxProblem, *, backend: str = "z3", timeout: float = 10.0,
-                   hints: bool = True):
+                   hints: bool = True, budget_s: float | None = None):
     """The plan (see runner.py) that decides one box-fragment entry; returns the fields of its
-    check.Outcome (verdict, reason, ...)."""
+    check.Outcome (verdict, reason, ...).  ``budget_s``: the entry's wall time from its start;
+    after it no premise is asked (the proof ends unknown, the refutations find nothing), so
+    an entry ends within it plus one premise's limit."""
+    deadline = None if budget_s is None else time.monotonic() + budget_s
     Outcome = dict      # noqa: N806 - the fields, made an Outcome by check.py
     names = {s: n for s, n in problem.dl_names.items()}
     text = _printer(names)
@@ -157,14 +162,16 @@ def plan_box_entry(problem: BoxProblem, *, backend: str = "z3", timeout: float =
                 kind=problem.kind)
     proof = proof_plan(problem.problem, name=problem.spec_name,
                        candidates=lambda req: invariant_candidates(req, problem, hints),
-                       precondition=problem.precondition, provenance=prov, text=text)
+                       precondition=problem.precondition, provenance=prov, text=text,
+                       deadline=deadline)
     refutable = problem.refutable if problem.refutable is not None else problem.problem
-    refute = refutation_plan(refutable, name=problem.spec_name, provenance=prov, text=text)
+    refute = refutation_plan(refutable, name=problem.spec_name, provenance=prov, text=text,
+                             deadline=deadline)
     proved, refuted = yield from parallel([_as_tasks(proof, backend, timeout),
                                            _as_tasks(refute, backend, timeout)])
     if refuted is None and not proved.proved:
         runs = refutation_plan(refutable, name=problem.spec_name, provenance=prov,
-                               text=text, runs=True)
+                               text=text, runs=True, deadline=deadline)
         refuted = yield from _as_tasks(runs, backend, timeout, names)
     backend_text = backend
     if refuted is not None and proved.proved:

@@ -733,7 +733,8 @@ def plan_entry(imp: Imported, *, backend: str = "z3", timeout: float = 10.0,
 
 def _box_plan(problem: BoxProblem, backend: str, timeout: float, hints: bool = True):
     """The plan of a box-fragment entry (boxcheck.py), its outcome as an :class:`Outcome`."""
-    fields = yield from plan_box_entry(problem, backend=backend, timeout=timeout, hints=hints)
+    fields = yield from plan_box_entry(problem, backend=backend, timeout=timeout, hints=hints,
+                                       budget_s=ENTRY_BUDGET * timeout)
     return Outcome(**fields)
 
 

@@ -214,3 +214,23 @@ def test_import_writes_a_spec_with_transitions_that_check_proves(tmp_path):
     assert "transitions:" in text and "v: -c*v" in text
     r = run("check", str(spec))
     assert r.exit_code == 0 and "PROVED" in r.output, r.output
+
+
+def test_a_box_entry_asks_nothing_after_its_budget():
+    # the entry's wall budget (check.py gives ENTRY_BUDGET x timeout): once it is spent, no
+    # premise is asked -- a true entry ends unknown, a false one is not reported false from
+    # nothing (the CPSWeek16 Tutorial Example 4 entry ran 380 s of CPU with no such bound)
+    from stationkeep_cli.kyximport.boxcheck import plan_box_entry
+    from stationkeep_cli.kyximport.runner import run_plans
+    text = r"""
+ArchiveEntry "loop"
+Definitions Real A; End.
+ProgramVariables Real x, v, a; End.
+Problem v >= 0 & A > 0 -> [{ {a := A; ++ a := 0;} {x' = v, v' = a & v >= 0} }*@invariant(v >= 0)] v >= 0 End.
+End.
+"""
+    (box,) = [i for i in convert_archive(text, "b.kyx") if isinstance(i, BoxProblem)]
+    spent = run_plans({0: plan_box_entry(box, timeout=5, budget_s=0.0)}, jobs=1)[0][0]
+    assert spent["verdict"] == "unknown", spent
+    fresh = run_plans({0: plan_box_entry(box, timeout=5, budget_s=30.0)}, jobs=1)[0][0]
+    assert fresh["verdict"] == "proved", fresh
