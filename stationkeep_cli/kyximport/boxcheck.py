@@ -82,20 +82,22 @@ def invariant_candidates(req: CandidateRequest, problem: BoxProblem,
     return out
 
 
-def _as_tasks(plan, backend: str, timeout: float, names: dict | None = None):
+def _as_tasks(plan, backend: str, timeout: float, names: dict | None = None,
+              deadline: float | None = None):
     """Sub-plan: ``plan``'s questions (obligations, invariance and run questions) as worker
-    tasks."""
+    tasks (an invariance search gets at most what is left before ``deadline``, at least one
+    limit)."""
     try:
         batch = next(plan)
         while True:
-            tasks = [_task(q, backend, timeout, names or {}) for q in batch]
+            tasks = [_task(q, backend, timeout, names or {}, deadline) for q in batch]
             values = yield tasks
             batch = plan.send([_answer(q, v) for q, v in zip(batch, values)])
     except StopIteration as stop:
         return stop.value
 
 
-def _task(q, backend: str, timeout: float, names: dict) -> Task:
+def _task(q, backend: str, timeout: float, names: dict, deadline: float | None = None) -> Task:
     if isinstance(q, RunQuestion):
         return Task("stationkeep_cli.kyximport.tasks:violating_run",
                     (q.id, q.provenance, dict(q.field), q.gens, q.start, q.domain, q.post,
@@ -104,10 +106,12 @@ def _task(q, backend: str, timeout: float, names: dict) -> Task:
     if isinstance(q, Obligation):
         return Task("stationkeep_cli.kyximport.tasks:check", (q, backend, timeout), timeout,
                     label=q.id)
+    budget = INVARIANCE_BUDGET * timeout
+    if deadline is not None:
+        budget = min(budget, max(timeout, deadline - time.monotonic()))
     return Task("stationkeep_cli.kyximport.tasks:invariance",
-                (q.ode, q.inv, q.prefix, q.provenance, backend, timeout,
-                 INVARIANCE_BUDGET * timeout, q.method),
-                (INVARIANCE_BUDGET + 1) * timeout, label=q.prefix)
+                (q.ode, q.inv, q.prefix, q.provenance, backend, timeout, budget, q.method),
+                budget + timeout, label=q.prefix)
 
 
 def _answer(q, v):
@@ -167,12 +171,14 @@ def plan_box_entry(problem: BoxProblem, *, backend: str = "z3", timeout: float =
     refutable = problem.refutable if problem.refutable is not None else problem.problem
     refute = refutation_plan(refutable, name=problem.spec_name, provenance=prov, text=text,
                              deadline=deadline)
-    proved, refuted = yield from parallel([_as_tasks(proof, backend, timeout),
-                                           _as_tasks(refute, backend, timeout)])
+    proved, refuted = yield from parallel([_as_tasks(proof, backend, timeout,
+                                                     deadline=deadline),
+                                           _as_tasks(refute, backend, timeout,
+                                                     deadline=deadline)])
     if refuted is None and not proved.proved:
         runs = refutation_plan(refutable, name=problem.spec_name, provenance=prov,
                                text=text, runs=True, deadline=deadline)
-        refuted = yield from _as_tasks(runs, backend, timeout, names)
+        refuted = yield from _as_tasks(runs, backend, timeout, names, deadline)
     backend_text = backend
     if refuted is not None and proved.proved:
         return Outcome(verdict="error", reason="internal: proved and refuted: "
