@@ -72,11 +72,12 @@ from typing import Sequence
 
 import sympy
 
+from ..maths.algebraic import NOT_ALGEBRAIC
+from ..maths.terms import quick_terms, rational_terms
 from ..obligation import Obligation, Provenance
 from ..resources import cache_directory
 from .base import Result, Verdict, exact_sign, Undecided, falsifies
 from .intervals import INTERVAL_SHARE, decide_on_boxes
-from ..maths.algebraic import NOT_ALGEBRAIC
 from . import procs, wire
 from .procs import Child, become_subreaper, fork, kill_descendants, kill_tree
 from .simplify import (REVERSED, Simplifier, simplified_parts, simplify, split,  # noqa: F401
@@ -282,40 +283,18 @@ class _NotRational(Exception):
 
 def _compile(p, syms):
     """p (polynomial, rational coefficients) -> [(coefficient, exponents)]."""
-    quick = _quick_terms(p, {s: i for i, s in enumerate(syms)})
-    if quick is not None:
-        return quick
-    try:
-        poly = sympy.Poly(p, *syms)
-    except (sympy.PolynomialError, sympy.GeneratorsNeeded, ValueError, TypeError):
-        raise _NotRational from None
-    if poly.domain not in (sympy.ZZ, sympy.QQ):
+    terms = rational_terms(p, syms)
+    if terms is None:
         raise _NotRational
-    return [(Fraction(int(c.p), int(c.q)), m) for m, c in poly.terms()]
+    return [(c, m) for m, c in terms.items()]
 
 
 def _quick_terms(p, index: dict):
-    """The term list of an expanded polynomial read off its sympy tree (sums of rational
-    multiples of products of powers of the symbols), without building a ``Poly``; None when
-    ``p`` has another shape (then ``Poly`` decides).  Equal monomials are merged."""
-    out: dict = {}
-    zero = (0,) * len(index)
-    for term in sympy.Add.make_args(p):
-        c, rest = term.as_coeff_Mul()
-        if not c.is_Rational:
-            return None
-        e = list(zero)
-        for factor in sympy.Mul.make_args(rest):
-            if factor is sympy.S.One:
-                continue
-            base, k = factor.as_base_exp()
-            i = index.get(base)
-            if i is None or not k.is_Integer or k < 1:
-                return None
-            e[i] += int(k)
-        m = tuple(e)
-        out[m] = out.get(m, Fraction(0)) + Fraction(int(c.p), int(c.q))
-    return [(c, m) for m, c in out.items() if c != 0]
+    """The term list ``[(coefficient, exponents)]`` of an expanded polynomial read off its
+    sympy tree (``maths.terms.quick_terms``: no ``Poly``); None when ``p`` has another shape
+    (then ``Poly`` decides).  Equal monomials are merged."""
+    terms = quick_terms(p, index)
+    return None if terms is None else [(c, m) for m, c in terms.items()]
 
 
 def _peval(terms, point) -> float:

@@ -46,6 +46,8 @@ from fractions import Fraction
 
 import sympy
 
+from ..maths.terms import rational_terms
+
 __all__ = ["IntervalAnswer", "decide_on_boxes", "proved_on_boxes", "bounding_box", "MAX_BOXES",
            "MAX_DEPTH", "INTERVAL_SHARE"]
 
@@ -77,13 +79,10 @@ class IntervalAnswer:
 
 def _integer_poly(p, syms) -> dict | None:
     """p (expanded, rational coefficients) -> integer coefficients times a positive number."""
-    try:
-        poly = sympy.Poly(p, *syms)
-    except (sympy.PolynomialError, sympy.GeneratorsNeeded, ValueError, TypeError):
+    t = rational_terms(p, syms)
+    if t is None:
         return None
-    if poly.domain not in (sympy.ZZ, sympy.QQ):
-        return None
-    terms = [(m, Fraction(int(c.p), int(c.q))) for m, c in poly.terms()]
+    terms = list(t.items())
     den = 1
     for _, c in terms:
         den = den * c.denominator // math.gcd(den, c.denominator)
@@ -164,45 +163,6 @@ def _root_up(v: Fraction, k: int) -> Fraction:
     while s ** k < n:
         s += 1
     return Fraction(s, v.denominator * scale)
-
-
-def _fraction_terms(p, syms) -> dict | None:
-    """{exponents: Fraction} of p: read off its sympy tree when it is an expanded polynomial
-    (sums of rational multiples of products of powers of ``syms``), else by ``Poly``."""
-    quick = _quick_terms(p, {s: i for i, s in enumerate(syms)})
-    if quick is not None:
-        return quick
-    try:
-        poly = sympy.Poly(p, *syms)
-    except (sympy.PolynomialError, sympy.GeneratorsNeeded, ValueError, TypeError):
-        return None
-    if poly.domain not in (sympy.ZZ, sympy.QQ):
-        return None
-    return {m: Fraction(int(c.p), int(c.q)) for m, c in poly.terms() if c}
-
-
-def _quick_terms(p, index: dict) -> dict | None:
-    out: dict = {}
-    zero = [0] * len(index)
-    for term in sympy.Add.make_args(p):
-        c, rest = term.as_coeff_Mul()
-        if not c.is_Rational:
-            return None
-        e = list(zero)
-        for factor in sympy.Mul.make_args(rest):
-            if factor is sympy.S.One:
-                continue
-            base, k = factor.as_base_exp()
-            i = index.get(base)
-            if i is None or not k.is_Integer:
-                return None
-            k = int(k)
-            if k < 1:
-                return None
-            e[i] += k
-        m = tuple(e)
-        out[m] = out.get(m, 0) + (Fraction(int(c.p), int(c.q)) if c.q != 1 else int(c.p))
-    return {m: Fraction(c) for m, c in out.items() if c}
 
 
 def _affine_bounds(t: dict, op: str, n: int) -> dict:
@@ -348,7 +308,7 @@ def _atom_terms(a, syms: tuple) -> dict | None:
     if out is _TERMS:
         if len(_TERMS) > _BOUNDS_MAX:
             _TERMS.clear()
-        out = _TERMS[key] = _fraction_terms(a.lhs - a.rhs, list(syms))
+        out = _TERMS[key] = rational_terms(a.lhs - a.rhs, list(syms))
     return out
 
 
