@@ -7,6 +7,7 @@ the polynomial's value, else suggested by in-process queries (backends/queries).
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Mapping
@@ -274,20 +275,59 @@ def level_guesses(problem: Problem, W, found_by: str, stage: str, *,
     return out
 
 
+# the share of a contained Darboux search's hard limit given to the search itself as its soft
+# limit (darboux_polynomials checks it between elimination steps only; one Groebner basis may
+# run far past it): the rest lets it finish the step it is in and send its answer
+DARBOUX_SOFT_SHARE = 0.6
+
+
+def _contained_darboux(fld: dict, variables: tuple, degree: int, constants, seconds: float):
+    """maths/darboux.darboux_polynomials in a contained child (backends/procs) killed after
+    ``seconds``: the DarbouxResult, or None (time out, not closed, not polynomial)."""
+    import os
+    from ..backends import procs
+    if seconds <= 0.05:
+        return None
+    args = (fld, variables, degree)
+    kwargs = {"constants": constants, "time_limit": DARBOUX_SOFT_SHARE * seconds}
+    if not hasattr(os, "fork"):                   # pragma: no cover - no contained child here
+        return _darboux_call(args, kwargs)
+    out = procs.contained_call(_darboux_call, (args, kwargs), seconds)
+    return out[1] if out[0] == "ok" else None
+
+
+def _darboux_call(args: tuple, kwargs: dict):
+    """darboux_polynomials(*args, **kwargs), None where it raises NotClosedError or says the
+    field is not polynomial (runs in the contained child)."""
+    from ..maths.darboux import darboux_polynomials
+    try:
+        return darboux_polynomials(*args, **kwargs)
+    except (ValueError, sympy.PolynomialError):
+        return None
+
+
 def darboux_results(problem: Problem, degree: int, time_limit: float) -> list:
     """(ODE, DarbouxResult) for each mode whose field is polynomial (parameters as variables
-    with derivative 0)."""
-    from ..maths.darboux import NotClosedError, darboux_polynomials
+    with derivative 0).  Each mode's search keeps ``time_limit`` (seconds, hard): degree 1,
+    2, ... up to ``degree``, each in a contained child killed at what is left of the limit;
+    the result of the highest degree that finished is kept (a search stopped by its soft
+    limit ends the climb: a higher degree would not finish either)."""
     out = []
     variables = tuple(problem.state) + tuple(problem.parameters)
     for o in problem.odes:
         fld = {x: o.field.get(x, sympy.Integer(0)) for x in variables}
-        try:
-            r = darboux_polynomials(fld, variables, degree, constants=problem.constants,
-                                    time_limit=time_limit)
-        except (NotClosedError, ValueError, sympy.PolynomialError):
-            continue
-        out.append((o, r))
+        end = time.monotonic() + time_limit
+        best = None
+        for d in range(1, degree + 1):
+            r = _contained_darboux(fld, variables, d, problem.constants,
+                                   end - time.monotonic())
+            if r is None:
+                break
+            best = r
+            if not r.complete and any("time limit" in n for n in r.notes):
+                break
+        if best is not None:
+            out.append((o, best))
     return out
 
 

@@ -162,7 +162,9 @@ class _Generation:
         if stage == "atoms":
             return atom_guesses(P)
         if stage in ("integrals", "darboux", "spaces") and self._darboux is None:
-            self._darboux = darboux_results(P, self.degree, self.darboux_seconds)
+            limit = self.darboux_seconds if self.deadline is None else \
+                min(self.darboux_seconds, max(0.0, self.deadline - time.monotonic()))
+            self._darboux = darboux_results(P, self.degree, limit)
         if stage == "integrals":
             out = []
             for W, text in integral_polynomials(P, self._darboux):

@@ -178,3 +178,23 @@ def test_factor_guesses_are_the_factors_of_the_fields_and_of_the_atoms_derivativ
     rels = {type(g.formula) for g in factor_guesses(P) if g.formula.lhs == x - 1}
     assert rels == {sympy.GreaterThan, sympy.LessThan, sympy.StrictGreaterThan,
                     sympy.StrictLessThan}
+
+
+def test_darboux_results_keep_their_limit_and_the_lower_degrees(monkeypatch):
+    # a search that never ends at degree 2 (as one Groebner basis can run far past the soft
+    # limit) is killed at the hard limit; the degree-1 result (x - 1, cofactor y) is kept
+    import time
+    from stationkeep_cli.maths import darboux
+    from stationkeep_cli.prove.invariant_candidates import darboux_results
+    real = darboux.darboux_polynomials
+
+    def stuck_above_one(fld, variables, degree, **kw):
+        if degree > 1:
+            time.sleep(3600)
+        return real(fld, variables, degree, **kw)
+
+    monkeypatch.setattr(darboux, "darboux_polynomials", stuck_above_one)
+    P = problem({x: (x - 1) * y, y: -y + x ** 2}, "x = 0 & y = 0", "x < 1")
+    (o, r), = darboux_results(P, 3, 1.5)
+    assert r.degree == 1
+    assert x - 1 in {sympy.expand(p.polynomial) for p in r.polynomials}
