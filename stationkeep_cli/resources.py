@@ -11,7 +11,7 @@ import os
 from importlib import resources
 from pathlib import Path
 
-__all__ = ["data_dir"]
+__all__ = ["data_dir", "lark_tables_file"]
 
 
 def data_dir(name: str):
@@ -33,3 +33,24 @@ def cache_directory(cache_dir: Path | None = None) -> Path:
         return Path(env)
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "skverify"
+
+
+def lark_tables_file(module_file: str, name: str) -> str | bool:
+    """Where lark keeps the LALR tables of a grammar used by the module ``module_file``: the
+    file ``name`` in that module's ``__pycache__``, as Python keeps the .pyc files (lark
+    checks a hash of the grammar, its options and lark's version, and builds them again on
+    any difference); False (no cache: built in memory) when Python writes no bytecode or the
+    folder cannot be made.  Beside the bytecode, not in the user cache directory: a new or
+    cleared cache directory (``$SKVERIFY_CACHE_DIR``) does not cost a rebuild."""
+    folder = os.path.join(os.path.dirname(os.path.abspath(module_file)), "__pycache__")
+    path = os.path.join(folder, name)
+    if os.path.exists(path):
+        return path
+    import sys
+    if sys.dont_write_bytecode:
+        return False
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError:
+        return False
+    return path

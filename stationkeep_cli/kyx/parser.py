@@ -791,16 +791,10 @@ _lark: Optional[Lark] = None
 
 
 def _grammar_cache():
-    """Where lark keeps its analysis of the grammar (0.3 s to build, 0.03 s to load): a file in
-    the user's cache directory (lark checks it against a hash of the grammar and its options,
-    and rebuilds it when they differ); False when that directory cannot be made."""
-    from ..resources import cache_directory
-    folder = cache_directory() / "lark"
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        return False
-    return str(folder / "kyx-grammar.cache")
+    """Where lark keeps its analysis of the grammar (0.3 s to build, 0.03 s to load): beside
+    this module's bytecode (``resources.lark_tables_file``)."""
+    from ..resources import lark_tables_file
+    return lark_tables_file(__file__, "kyx-grammar.lark-tables")
 
 
 def _get() -> tuple:

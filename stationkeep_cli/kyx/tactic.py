@@ -44,11 +44,15 @@ _parser: Optional[Lark] = None
 
 
 def _get() -> Lark:
+    """The tactic parser, built once per process; its LALR tables (90 ms to build, a few ms
+    to load) are kept beside this module's bytecode (``resources.lark_tables_file``)."""
     global _parser
     if _parser is None:
+        from ..resources import lark_tables_file
         grammar = resources.files(__package__).joinpath("tactic.lark").read_text(encoding="utf-8")
         _parser = Lark(grammar, parser="lalr", lexer="contextual", maybe_placeholders=False,
-                       propagate_positions=False)
+                       propagate_positions=False,
+                       cache=lark_tables_file(__file__, "tactic.lark-tables"))
     return _parser
 
 

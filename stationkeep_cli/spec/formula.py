@@ -41,19 +41,8 @@ def _parser() -> lark.Lark:
 
 
 def _tables_file() -> str | bool:
-    import os
-    import sys
-    folder = os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__")
-    path = os.path.join(folder, "formula.lark-tables")
-    if os.path.exists(path):
-        return path
-    if sys.dont_write_bytecode:
-        return False
-    try:
-        os.makedirs(folder, exist_ok=True)
-    except OSError:
-        return False
-    return path
+    from ..resources import lark_tables_file
+    return lark_tables_file(__file__, "formula.lark-tables")
 
 
 @dataclass(frozen=True)
