@@ -212,7 +212,16 @@ _LEAST_S = 0.01       # a strategy is not started with less time than this
 
 
 class Z3Backend(Backend):
+    """``stages``: ``all`` (the short first attempt, then the strategies), ``quick`` (the
+    first attempt alone: unknown when it does not answer) or ``full`` (the strategies alone),
+    for a caller that tries something else between the two (kyximport/tasks.py)."""
+
     name = "z3"
+
+    def __init__(self, stages: str = "all"):
+        if stages not in ("all", "quick", "full"):
+            raise ValueError(f"z3 stages: {stages!r}")
+        self.stages = stages
 
     def available(self) -> bool:
         return z3 is not None
@@ -222,9 +231,12 @@ class Z3Backend(Backend):
 
     def decide(self, ob: Obligation, timeout_s: float = 30.0) -> Raw:
         deadline = time.monotonic() + timeout_s
-        quick = _quick_attempt(ob, min(timeout_s, QUICK_S))
-        if quick is not None:
-            return quick
+        if self.stages != "full":
+            quick = _quick_attempt(ob, min(timeout_s, QUICK_S))
+            if quick is not None:
+                return quick
+            if self.stages == "quick":
+                return Raw("unknown", f"z3: no answer in the first {QUICK_S:g} s")
         ctx = decision_context()
         table: dict = {}
         negation = _negated_goal(ob, ctx, table)

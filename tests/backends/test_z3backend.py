@@ -99,3 +99,21 @@ def test_a_hard_claim_is_not_refuted_by_the_quick_attempt():
     r = z3backend._quick_attempt(HARD, 0.05)
     assert r is None or r.kind == "proved"
     assert Z3.check(HARD, 0.2).verdict in (Verdict.PROVED, Verdict.UNKNOWN)
+
+
+def test_stages_quick_and_full_answer_as_all_does():
+    import pytest
+    for stages in ("quick", "full", "all"):
+        b = Z3Backend(stages)
+        assert b.check(TRUE, 10).verdict is Verdict.PROVED
+        r = b.check(FALSE, 10)
+        assert r.verdict is Verdict.REFUTED and r.counterexample is not None
+    with pytest.raises(ValueError):
+        Z3Backend("some")
+
+
+def test_quick_stage_alone_is_unknown_when_its_attempt_does_not_answer(monkeypatch):
+    monkeypatch.setattr(z3backend, "STRATEGIES", (("fail", _giving_up, None),) + STRATEGIES[1:])
+    r = Z3Backend("quick").check(TRUE, 10)
+    assert r.verdict is Verdict.UNKNOWN
+    assert Z3Backend("full").check(TRUE, 10).verdict is Verdict.PROVED

@@ -83,3 +83,24 @@ def test_a_premise_valid_by_exact_simplification_needs_no_solver():
                               sympy.Lt(2 - x, 0, evaluate=False)))      # false at x = 3/2
     r = check(other, "z3", 5.0)
     assert r.verdict is Verdict.REFUTED and r.backend == "z3"
+
+
+def test_z3_first_then_the_boxes_then_the_rest_of_z3(monkeypatch):
+    """z3's short first attempt answers what it can; the interval boxes get the rest before
+    z3's strategies (both never prove a false premise)."""
+    from stationkeep_cli.backends import z3backend
+    from stationkeep_cli.kyximport import tasks
+    box = _ob(sympy.Implies((x >= 0) & (x <= 1) & (y >= 0) & (y <= 1), x * y - x - y <= 1))
+    bad = _ob(sympy.Implies((x >= 0) & (x <= 1) & (y >= 0) & (y <= 1), x * y <= sympy.Rational(1, 2)))
+    r = tasks.check(box, "z3", 5.0)
+    assert r.verdict is Verdict.PROVED and r.backend == "z3"
+    r = tasks.check(bad, "z3", 5.0)
+    assert r.verdict is Verdict.REFUTED and r.counterexample is not None
+    # when the first attempt does not answer, the boxes prove the bounded premise
+    monkeypatch.setattr(z3backend, "_quick_attempt", lambda ob, budget: None)
+    tasks._DECIDED.clear()
+    r = tasks.check(box, "z3", 5.0)
+    assert r.verdict is Verdict.PROVED and r.backend == "intervals"
+    tasks._DECIDED.clear()
+    r = tasks.check(bad, "z3", 5.0)
+    assert r.verdict is Verdict.REFUTED and r.backend == "z3"
