@@ -451,6 +451,12 @@ GENERATION_CASES = [
     GenerationCase("drift", {"x": "1"}, "x = 0", "x <= 5", False, note="x = t"),
     GenerationCase("damped-irrational", {"x": "y", "y": "-x"}, "x^2 = 2 & y = 0", "x <= 1",
                    False, note="init is x = sqrt(2) or -sqrt(2): the first violates post"),
+    GenerationCase("double-well-quartic-energy", {"x": "y", "y": "x - x^3"}, "x = 1/2 & y = 0",
+                   "x <= 7/5", True, stage="integrals", expect="x^4/2 - x^2 + y^2 <= -7/32",
+                   note="the quartic energy x^4/2 - x^2 + y^2 <= -7/32 (kernel integrals); "
+                        "its orbit turns at x = sqrt(7)/2 < 7/5"),
+    GenerationCase("double-well-passes", {"x": "y", "y": "x - x^3"}, "x = 1/2 & y = 0",
+                   "x <= 13/10", False, note="the orbit reaches x = sqrt(7)/2 > 13/10"),
     # products of independent subsystems (prove/components.py): generated part by part
     GenerationCase("product-and", {"x": "-y", "y": "x", "z": "-z"}, "x = 1 & y = 0 & z = 1",
                    "x <= 1 & z <= 1", True,

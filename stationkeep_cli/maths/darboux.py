@@ -85,7 +85,7 @@ __all__ = [
     "NotClosedError", "DarbouxPolynomial", "CofactorSpace", "DarbouxResult", "METHOD",
     "darboux_polynomials", "Integral", "rational_first_integrals", "rational_lie_derivative",
     "PolynomialForm", "polynomial_form", "coherence_equalities", "simplify_under_coherence",
-    "in_ideal",
+    "in_ideal", "polynomial_first_integrals",
 ]
 
 METHOD = ("cofactor template from the Newton polytope of the field; spectrum of "
@@ -1249,6 +1249,45 @@ class Integral:
     @property
     def is_polynomial(self) -> bool:
         return self.denominator == 1
+
+
+# the most coefficients polynomial_first_integrals solves for (monomials of degree 1..N)
+MAX_INTEGRAL_UNKNOWNS = 220
+
+
+def polynomial_first_integrals(field: Mapping, variables: Sequence, degree: int) -> list:
+    """A basis (in reduced echelon form) of the polynomials W over QQ of degree 1..``degree``
+    in ``variables`` with L_f W = 0: the kernel of the linear map W -> L_f W on the
+    coefficients, solved exactly.  Only the cofactor-0 part of the Darboux search, so it goes
+    to degrees that search cannot afford (a planar Hamiltonian system's quartic energy).  []
+    when the field is not polynomial over QQ in ``variables`` or there are more than
+    MAX_INTEGRAL_UNKNOWNS monomials."""
+    variables = tuple(variables)
+    n = len(variables)
+    monos = [m for m in _monomials(n, degree) if any(m)]
+    if not n or len(monos) > MAX_INTEGRAL_UNKNOWNS:
+        return []
+    try:
+        f = [sympy.Poly(field.get(x, 0), *variables, domain=QQ) for x in variables]
+    except (sympy.PolynomialError, sympy.polys.polyerrors.CoercionFailed, TypeError):
+        return []
+    columns = []
+    for m in monos:
+        image: dict = {}
+        for i in range(n):
+            if m[i]:
+                lower = tuple(k - (j == i) for j, k in enumerate(m))
+                for mono, c in f[i].terms():
+                    key = tuple(a + b for a, b in zip(lower, mono))
+                    image[key] = image.get(key, QQ.zero) + QQ(m[i]) * c
+        columns.append({k: v for k, v in image.items() if v})
+    rows = sorted({k for col in columns for k in col})
+    if not rows:
+        return [sympy.Mul(*[x ** k for x, k in zip(variables, m)]) for m in monos]
+    mat = [[col.get(r, QQ.zero) for col in columns] for r in rows]
+    kernel = DomainMatrix(mat, (len(rows), len(monos)), QQ).nullspace().to_list()
+    return [sympy.Add(*[QQ.to_sympy(c) * sympy.Mul(*[x ** k for x, k in zip(variables, m)])
+                        for c, m in zip(vec, monos) if c]) for vec in kernel]
 
 
 def rational_lie_derivative(expr, field: Mapping) -> sympy.Expr:

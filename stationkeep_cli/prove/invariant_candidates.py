@@ -331,11 +331,31 @@ def darboux_results(problem: Problem, degree: int, time_limit: float) -> list:
     return out
 
 
+# the degree of the polynomial first integrals solved for directly (beyond the Darboux search's)
+INTEGRAL_DEGREE = 4
+
+
+def _kernel_integrals(problem: Problem) -> list:
+    """(W, text) for the polynomial first integrals of degree <= INTEGRAL_DEGREE of each mode
+    (maths/darboux.polynomial_first_integrals: the kernel of L_f), powers left out."""
+    from ..maths.darboux import polynomial_first_integrals
+    out = []
+    for o in problem.odes:
+        where = f"mode {o.mode}" if o.mode else "the ODE"
+        for W in polynomial_first_integrals(o.field, tuple(problem.state), INTEGRAL_DEGREE):
+            _, factors = sympy.factor_list(W)
+            if len(factors) == 1 and factors[0][1] > 1:
+                continue
+            out.append((W, f"first integral {to_infix(W)} of {where} (kernel of its Lie "
+                        f"derivative, degree <= {INTEGRAL_DEGREE})"))
+    return out
+
+
 def integral_polynomials(problem: Problem, results: list) -> list:
     """(W, text) for each first integral: Darboux polynomials with cofactor 0 and polynomial
     forms of rational first integrals (not constant on the coherent states)."""
     from ..maths.darboux import polynomial_form, rational_first_integrals
-    out = []
+    out = _kernel_integrals(problem)
     for o, r in results:
         where = f"mode {o.mode}" if o.mode else "the ODE"
         for p in r.polynomials:

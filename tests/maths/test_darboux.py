@@ -395,3 +395,20 @@ def test_without_space_bases_the_same_polynomials_and_no_spaces():
         assert (short.complete, short.scope, short.notes) == (full.complete, full.scope,
                                                                full.notes)
         assert short.spaces == () and full.spaces
+
+
+def test_polynomial_first_integrals_are_the_kernel_of_the_lie_derivative():
+    from stationkeep_cli.maths.darboux import polynomial_first_integrals
+    x, y = sympy.symbols("x y")
+    # a planar Hamiltonian system with a quartic energy (beyond a degree-3 Darboux search)
+    fld = {x: y, y: x - x ** 3}
+    (W,) = polynomial_first_integrals(fld, (x, y), 4)
+    assert sympy.expand(lie_derivative(W, fld)) == 0 and sympy.Poly(W, x, y).total_degree() == 4
+    assert polynomial_first_integrals(fld, (x, y), 3) == []
+    # damped: no polynomial first integral; a parameter in the field: not over QQ, none sought
+    assert polynomial_first_integrals({x: y, y: -x - y}, (x, y), 4) == []
+    assert polynomial_first_integrals({x: sympy.Symbol("a") * y, y: -x}, (x, y), 4) == []
+    # the rotation: x^2 + y^2 and its square span the kernel up to degree 4
+    basis = polynomial_first_integrals({x: -y, y: x}, (x, y), 4)
+    assert len(basis) == 2 and all(sympy.expand(lie_derivative(b, {x: -y, y: x})) == 0
+                                   for b in basis)

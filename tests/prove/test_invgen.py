@@ -30,7 +30,7 @@ EXACT_STAGES = tuple(s for s in STAGES if s != "sos")    # the sos stage has its
 # over ~3 s each (the LZZ passes of the candidates that are not invariant)
 SLOW = {"stable-linear-lyapunov", "rotation-leaves-strip", "damped-irrational", "blowup",
         "rotation-first-integral",
-        "rotation-boundary"}
+        "rotation-boundary", "double-well-passes"}
 
 
 @pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) if c.name in SLOW
