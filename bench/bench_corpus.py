@@ -11,7 +11,8 @@ Default: every archive of corpus/modern (``$SKVERIFY_KYX_CORPUS``, else ``../sha
 next to the checkout), with the basic and essential benchmark sets first.  Each archive runs as
 ``skverify check-kyx`` does (the same library call, one worker pool per archive); the wall time
 includes parsing and import.  ``cpu s`` is this process plus the workers' tasks.  ``parse s``
-is the CPU time of parsing the archive alone (it used to be asserted in test_kyx_corpus.py).
+is the CPU time of parsing the archive alone, part of ``cpu s`` (timed around check-kyx's own
+parse, not a second one; it used to be asserted in test_kyx_corpus.py).
 
 ``--decider``: the obligations go to one ``backends.Decider`` (persistent workers shared by
 all archives, racing the backends with ``--backend auto``, the result cache in ``--cache-dir``;
@@ -41,7 +42,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from stationkeep_cli.kyx import parse_archive_entries  # noqa: E402
+from stationkeep_cli.kyx import parser as kyx_parser  # noqa: E402
 from stationkeep_cli.kyximport.check import VERDICTS, check_archive  # noqa: E402
 from stationkeep_cli.kyximport.runner import cpu_count  # noqa: E402
 
@@ -116,6 +117,25 @@ def _print_top_cpu(rows: list, top: int) -> None:
         print(f"    {cpu:7.2f}  {o['verdict']:<10} {archive} {o['entry']}")
 
 
+class _ParseClock:
+    """The CPU time of the archive parser's calls (``kyx.parser.parse_archive`` and
+    ``parse_archive_entries``, as check-kyx's conversion calls them), summed."""
+
+    def __init__(self):
+        self.seconds = 0.0
+        for name in ("parse_archive", "parse_archive_entries"):
+            setattr(kyx_parser, name, self._timed(getattr(kyx_parser, name)))
+
+    def _timed(self, fn):
+        def timed(*args, **kw):
+            t0 = time.process_time()
+            try:
+                return fn(*args, **kw)
+            finally:
+                self.seconds += time.process_time() - t0
+        return timed
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("paths", nargs="*")
@@ -152,10 +172,9 @@ def main(argv=None) -> int:
         decider = Decider(args.backend, timeout_s=args.timeout, jobs=args.jobs,
                           cache=not args.no_cache, cache_dir=args.cache_dir)
     start = time.perf_counter()
+    parsing = _ParseClock()
     for f in files:
-        t0 = time.process_time()
-        parse_archive_entries(f.read_text(encoding="utf-8"), file=f.name)
-        parse_s = time.process_time() - t0
+        parsed = parsing.seconds
         hits = decider.stats["cache_hits"] if decider else 0
         kept = entries.hits if entries is not None else 0
         rep = check_archive(f, jobs=args.jobs, timeout=args.timeout,
@@ -163,6 +182,7 @@ def main(argv=None) -> int:
                             decider=decider, cache=entries)
         hits = (decider.stats["cache_hits"] - hits) if decider else 0
         hits += (entries.hits - kept) if entries is not None else 0
+        parse_s = parsing.seconds - parsed
         c = rep.counts()
         unk = sum(o.unknown_cpu_seconds for o in rep.outcomes)
         unknown_cpu += unk
