@@ -24,7 +24,7 @@ HERE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 RUN = r"""
 import hashlib, json, sys, time
 import sympy
-import stationkeep_cli.backends            # imported by check before the build
+import stationkeep_cli.backends.procs      # what check imports before it forks the build
 from stationkeep_cli.commands.support import load_model
 from stationkeep_cli.obligations.reach import reachability_obligations
 model = load_model(None if sys.argv[1] == "-" else __import__("pathlib").Path(sys.argv[1]))
@@ -37,7 +37,7 @@ print(json.dumps({"wall": wall, "cpu": cpu, "n": len(obs), "digest": digest[:16]
 
 PHASES = r"""
 import collections, functools, sys, time
-import stationkeep_cli.backends
+import stationkeep_cli.backends.procs
 from stationkeep_cli.commands.support import load_model
 import stationkeep_cli.obligations.reach as R
 import stationkeep_cli.obligations.existence as E

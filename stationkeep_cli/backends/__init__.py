@@ -6,9 +6,26 @@ persistent cache and a race of the installed backends in worker processes with h
 talks to a solver)."""
 from __future__ import annotations
 
-from .base import Backend, Raw, Result, Verdict
-from .decide import Decider
-from .registry import REGISTRY, available_backends, get_backends, missing_backends
-
 __all__ = ["Backend", "Raw", "Result", "Verdict", "REGISTRY", "get_backends", "available_backends",
            "Decider", "missing_backends"]
+
+# name -> the module that defines it, imported when the name is first asked for (PEP 562): a
+# process that needs only ``procs`` or ``wire`` (``check`` forks its reachability build before
+# anything decides) does not import the solvers' bindings (cvc5 alone takes ~70 ms) first
+_EXPORTS = {"Backend": "base", "Raw": "base", "Result": "base", "Verdict": "base",
+            "Decider": "decide", "REGISTRY": "registry", "available_backends": "registry",
+            "get_backends": "registry", "missing_backends": "registry"}
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

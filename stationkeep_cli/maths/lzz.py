@@ -315,12 +315,22 @@ def _known(*formulas) -> frozenset:
 
 
 def is_invariant_ideal(polys: Sequence[sympy.Expr], field, gens) -> bool:
-    """Is L_f(q) in <polys> for every q in polys (so the variety is invariant)?"""
-    polys = [sympy.expand(q) for q in polys if sympy.expand(q) != 0]
+    """Is L_f(q) in <polys> for every q in polys (so the variety is invariant)?  Kept per
+    (polys, field, gens): a pure function of them, asked again by ``Flow`` for the ideal that
+    ``flows.mode_ideal`` has just found invariant."""
+    polys = tuple(sympy.expand(q) for q in polys if sympy.expand(q) != 0)
     if not polys:
         return True
-    basis = sympy.groebner(polys, *gens, order="grevlex", field=True)   # QQ, not ZZ
-    return all(basis.contains(lie_derivative(q, field)) for q in polys)
+    key = (polys, tuple(field.items()), tuple(gens))
+    if key not in _INVARIANT_IDEALS:
+        if len(_INVARIANT_IDEALS) > 1024:
+            _INVARIANT_IDEALS.clear()
+        basis = sympy.groebner(polys, *gens, order="grevlex", field=True)   # QQ, not ZZ
+        _INVARIANT_IDEALS[key] = all(basis.contains(lie_derivative(q, field)) for q in polys)
+    return _INVARIANT_IDEALS[key]
+
+
+_INVARIANT_IDEALS: dict = {}    # (polys, field items, gens) -> is_invariant_ideal's answer
 
 
 def darboux_cofactor_in(p, field, gens):

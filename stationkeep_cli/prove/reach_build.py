@@ -322,11 +322,31 @@ def start_build(model: HybridModel) -> None:
     import weakref
     if id(model) in _EARLY:
         return
+    _shared_work(model)
     build = background_build(model, ())
     if build is not None:
         if not _EARLY:
             atexit.register(_stop_early_builds)
         _EARLY[id(model)] = (weakref.ref(model), build)
+
+
+def _shared_work(model: HybridModel) -> None:
+    """What the build and this process's plans both compute, done once here before the fork
+    (the child inherits it): the reachability block read (``parse_reachability``; the plans'
+    non-vacuity obligations read it too) and the invariant ideal of each lemma's mode
+    (``mode_ideal``; the safety plans use it).  Both are kept per model; a block that cannot
+    be read raises its error later, where it did (in the child's build and in the plans)."""
+    from ..obligations.flows import mode_ideal
+    from ..obligations.reach import parse_reachability
+    try:
+        reach = parse_reachability(model)
+    except Exception:  # noqa: BLE001 - the build and the plans read it again and report it
+        return
+    for name in dict.fromkeys(lem.mode.name for lem in (reach.lemmas.values() if reach else ())):
+        try:
+            mode_ideal(model, model.modes[name])
+        except Exception:  # noqa: BLE001 - asked again where it is used
+            return
 
 
 def _stop_early_builds() -> None:

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 from typing import Sequence
-from xml.sax.saxutils import escape, quoteattr
 
 from ..backends.base import Verdict, format_value
 from ..prove.claims import ClaimResult, ClaimVerdict, obligation_status, summarise
@@ -169,6 +168,9 @@ def render_json(spec_file: str, claims: Sequence[ClaimResult], *, stats: dict | 
 
 def render_junit(spec_file: str, claims: Sequence[ClaimResult]) -> str:
     """One test case per claim; its obligations as properties."""
+    # imported here: xml.sax.saxutils imports urllib.request, http.client and email (~45 ms
+    # that a run without --junit does not need)
+    from xml.sax.saxutils import escape, quoteattr
     c = summarise(claims)
     failures = c["false"] + c["not_proved"] + c["conditional"]
     errors = c["unknown"]
