@@ -42,12 +42,25 @@ from .purify import purify
 
 __all__ = ["Cvc5Backend", "to_cvc5", "SOLVER_OPTIONS", "version"]
 
-try:  # a backend whose library is missing is simply unavailable
-    import cvc5
-    from cvc5 import Kind
-except ImportError:  # pragma: no cover
-    cvc5 = None
-    Kind = None
+cvc5 = None          # the bindings, imported on first use (``_load``)
+Kind = None
+_LOADED = False
+
+
+def _load() -> bool:
+    """Import cvc5's bindings the first time they are needed (30-70 ms: a run that decides
+    with z3 alone, as check-kyx's default, never pays it); False when cvc5 is not installed
+    (the backend is then simply unavailable)."""
+    global cvc5, Kind, _LOADED
+    if not _LOADED:
+        _LOADED = True
+        try:
+            import cvc5 as bindings
+            from cvc5 import Kind as kinds
+        except ImportError:  # pragma: no cover
+            return False
+        cvc5, Kind = bindings, kinds
+    return cvc5 is not None
 
 SOLVER_OPTIONS = {
     "produce-models": "true",
@@ -63,6 +76,7 @@ def _mul(tm, terms):
 def to_cvc5(f, tm, table: dict):
     """sympy term/formula -> cvc5 term of the TermManager ``tm``; ``table`` maps symbols to cvc5
     constants (filled as it goes)."""
+    _load()
     conv = lambda x: to_cvc5(x, tm, table)  # noqa: E731
     if f is sympy.true:
         return tm.mkTrue()
@@ -170,7 +184,7 @@ def _root_in(poly: sympy.Poly, lo, hi) -> sympy.Expr:
 
 
 def version() -> str:
-    return str(getattr(cvc5, "__version__", "?")) if cvc5 is not None else "absent"
+    return str(getattr(cvc5, "__version__", "?")) if _load() else "absent"
 
 
 class Cvc5Backend(Backend):
@@ -178,7 +192,7 @@ class Cvc5Backend(Backend):
 
     def available(self) -> bool:
         # TermManager and the real-algebraic-number accessors: cvc5 >= 1.2
-        return cvc5 is not None and hasattr(cvc5, "TermManager") \
+        return _load() and hasattr(cvc5, "TermManager") \
             and hasattr(cvc5.Term, "getRealAlgebraicNumberDefiningPolynomial")
 
     def version(self) -> str:
@@ -213,6 +227,7 @@ def _solve_with_hard_limit(ob: Obligation, timeout_s: float):
 
 def _solve(ob: Obligation, timeout_s: float):
     """("unsat",) | ("sat", exact model) | ("unknown"|"unsupported", reason)."""
+    _load()
     tm = cvc5.TermManager()
     table: dict = {}
     try:
