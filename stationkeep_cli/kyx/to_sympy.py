@@ -81,8 +81,10 @@ def definitions_table(*blocks) -> dict[str, Definition]:
 
 class _Translator:
     def __init__(self, symbols, definitions, strict, polynomial, divisors=None,
-                 piecewise=False):
+                 piecewise=False, abstraction=None):
         self.symbols = symbols
+        # exp/sin/cos/sqrt and fractional powers as fresh symbols (kyximport/abstraction.py)
+        self.abstraction = abstraction
         self.piecewise = piecewise   # abs/min/max as sympy's Abs/Min/Max (kyx/eliminate.py)
         self.divisors = divisors     # a list: every divisor as written (sympy cancels x/x)
         self.definitions = definitions or {}
@@ -144,6 +146,8 @@ class _Translator:
                 return self.symbols[name]           # a declared constant f()
             if name in _PIECEWISE and self.piecewise:
                 return self.piecewise_term(name, t.args)
+            if self.abstraction is not None and name in self.abstraction.FUNCTIONS:
+                return self.abstraction.function(name, [self.term(a) for a in t.args])
             if name in KYX_MATH:
                 raise Unsupported(f"non-polynomial function {name}")
             if t.args:
@@ -173,6 +177,8 @@ class _Translator:
             if t.op == "^":
                 if not b.is_number:
                     raise Unsupported(f"power with the non-numeric exponent {b} (not polynomial)")
+                if not b.is_Integer and b.is_Rational and self.abstraction is not None:
+                    a, b = self.abstraction.root(a, b.q), sympy.Integer(b.p)  # (a^(1/q))^p
                 if not b.is_Integer:
                     raise Unsupported(f"power with the non-integer exponent {b} (not polynomial)")
                 if b < 0:
@@ -264,23 +270,25 @@ def lattice(cls, args: tuple):
 def term_to_sympy(ast, symbols: MutableMapping[str, sympy.Symbol] | None = None, *,
                   definitions: Mapping[str, Definition] | None = None, strict: bool = False,
                   polynomial: bool = True, divisors: list | None = None,
-                  piecewise: bool = False) -> sympy.Expr:
+                  piecewise: bool = False, abstraction=None) -> sympy.Expr:
     """A dL term -> an exact sympy expression (see the module docstring; ``divisors`` and
     ``piecewise`` as for formula_to_sympy)."""
     return _Translator({} if symbols is None else symbols, definitions, strict,
-                       polynomial, divisors, piecewise).term(ast)
+                       polynomial, divisors, piecewise, abstraction).term(ast)
 
 
 def formula_to_sympy(ast, symbols: MutableMapping[str, sympy.Symbol] | None = None, *,
                      definitions: Mapping[str, Definition] | None = None, strict: bool = False,
                      polynomial: bool = True, divisors: list | None = None,
-                     piecewise: bool = False) -> Boolean:
+                     piecewise: bool = False, abstraction=None) -> Boolean:
     """A first-order dL formula -> an exact sympy Boolean (see the module docstring);
     ``divisors`` (a list, ``polynomial=False``) gets every non-constant divisor as written;
     ``piecewise``: ``abs``, ``min``, ``max`` become sympy's unevaluated Abs, Min, Max (for
-    kyx/eliminate.py to split) instead of :class:`Unsupported`."""
+    kyx/eliminate.py to split) instead of :class:`Unsupported`; ``abstraction`` (an object
+    with ``FUNCTIONS``, ``function(name, args)`` and ``root(base, n)``, see
+    kyximport/abstraction.py): those functions and ``a^(p/n)`` become its symbols."""
     return _Translator({} if symbols is None else symbols, definitions, strict,
-                       polynomial, divisors, piecewise).formula(ast)
+                       polynomial, divisors, piecewise, abstraction).formula(ast)
 
 
 def _denominator_sign(den, signs: Mapping) -> int | None:

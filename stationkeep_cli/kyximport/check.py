@@ -68,6 +68,7 @@ from ..errors import SpecError
 from ..maths.lie import atoms_nnf
 from ..obligation import Obligation, Provenance
 from ..spec.formula import to_infix
+from .abstraction import abstracted_plan
 from .boxcheck import plan_box_entry
 from .convert import BoxProblem, Candidate, Imported, Skipped, convert_archive
 from .outcome import (OUTCOME_FIELDS, VERDICTS, ArchiveError, ArchiveReport, Outcome,
@@ -627,7 +628,7 @@ class _Planner:
         false Outcome or None, the (mode, run) seen violating post in simulation only, or
         None)."""
         imp = self.imp
-        if imp.sequence:
+        if imp.sequence or imp.over_approximates:   # its runs are not the entry's
             return None, None
         short = short and self.use_lzz
         subs = ([self.short_runs()] if short else []) + ([self.runs()] if simulate else [])
@@ -728,7 +729,10 @@ def plan_entry(imp: Imported, *, backend: str = "z3", timeout: float = 10.0,
     if use_lzz is None:
         from .tasks import lzz_available
         use_lzz = lzz_available()
-    return _Planner(imp, backend, timeout, use_lzz, generate).plan()
+    plan = _Planner(imp, backend, timeout, use_lzz, generate).plan()
+    if imp.abstraction:         # its reason names it; no "false" when it over-approximates
+        return abstracted_plan(plan, imp.abstraction, imp.over_approximates)
+    return plan
 
 
 def _box_plan(problem: BoxProblem, backend: str, timeout: float, hints: bool = True):

@@ -13,8 +13,11 @@ and ``if`` as ``{?F; a} ++ {?!F; b}``)::
   precondition shows ``q != 0``: reciprocals.py) and right-hand sides with a common
   denominator the domain shows positive (time rescaling, with that premise); ``min``,
   ``max`` and ``abs`` outside right-hand sides are split into cases (kyx/eliminate.py, exact);
-  differential program constants, uninterpreted functions and the other ``kyx.math``
-  functions (``sqrt``, ``exp``, ...) are reported as unsupported.
+  ``exp``, ``sin``, ``cos`` of polynomials and roots of constants of the ODE become fresh
+  symbols with their derivatives and facts (the polynomial abstraction: abstraction.py; one
+  that loses facts is never refuted); differential program constants, uninterpreted
+  functions and the other ``kyx.math`` functions (``tan``, ``ln``, ...) are reported as
+  unsupported.
 * one ODE: tests before it join the precondition (``[?G; a]P`` is ``G -> [a]P``), tests after it
   the postcondition (``[a; ?T]P`` is ``[a](T -> P)``) -- both exact.
 * a loop: each branch is ``?G*; ODE; ?T*``; a branch of tests only changes no state and is
@@ -67,6 +70,7 @@ from ..kyx import ast as A
 from ..spec.formula import to_infix
 from ..kyx.eliminate import eliminate_min_max_abs, term_cases
 from ..kyx.to_sympy import definitions_table, dl_name, formula_to_sympy, lattice, term_to_sympy
+from .abstraction import NotAbstracted, PolynomialAbstraction
 from .reciprocals import Reciprocals, has_division, rescaled_field
 
 __all__ = ["Mode", "Candidate", "Imported", "Skipped", "convert_entry", "convert_archive",
@@ -129,6 +133,10 @@ class Imported:
     # (name, closed formula, description): must be proved before any candidate counts
     # (the divisors of the problem are non-zero: reciprocals.py)
     premises: tuple = ()
+    abstraction: str = ""       # the polynomial abstraction used (abstraction.py), for reasons
+    # why a counterexample of this problem need not be one of the entry ('' when it is one):
+    # check-kyx then never reports "false"
+    over_approximates: str = ""
 
     @property
     def zero_start(self) -> Boolean:
@@ -294,7 +302,7 @@ def _where(what: str, fn, *args, **kw):
     try:
         return fn(*args, **kw)
     except Unsupported as exc:
-        raise Unsupported(f"{what}: {exc}") from None
+        raise type(exc)(f"{what}: {exc}") from None    # NotAbstracted stays one
 
 
 _TACTIC_CALL = re.compile(r"\b(loop|dC|diffInvariant)\(\s*((?:\"[^\"]*\"\s*,\s*)*\"[^\"]*\")")
@@ -456,6 +464,7 @@ class _Translator:
     # the conjuncts of formulas that divided by a term as written (sympy may have cancelled
     # it: x^2/x = 1 reads x = 1): never a hypothesis of a premise that a divisor is non-zero
     divided: set = field(default_factory=set)
+    abstraction: object = None      # exp, sin, cos, roots as symbols (abstraction.py)
 
     def formula(self, ast, what, polynomial=True):
         """A formula, an :class:`Unsupported` error prefixed with ``what`` (``polynomial=False``:
@@ -464,7 +473,7 @@ class _Translator:
         before = len(self.divisors)
         f = _where(what, formula_to_sympy, ast, self.table, definitions=self.defs,
                    polynomial=polynomial, divisors=None if polynomial else self.divisors,
-                   piecewise=True)
+                   piecewise=True, abstraction=self.abstraction)
         f = _where(what, eliminate_min_max_abs, f)
         if len(self.divisors) > before:
             self.divided.update(_conjuncts(f))
@@ -474,7 +483,8 @@ class _Translator:
         """A term, an :class:`Unsupported` error prefixed with ``what`` (``polynomial=False``
         as for :meth:`formula`)."""
         return _where(what, term_to_sympy, ast, self.table, definitions=self.defs,
-                      polynomial=polynomial, divisors=None if polynomial else self.divisors)
+                      polynomial=polynomial, divisors=None if polynomial else self.divisors,
+                      abstraction=self.abstraction)
 
 
 @dataclass
@@ -610,7 +620,8 @@ def _tactic_formulas(entry: A.Entry, tr: _Translator) -> tuple:
                 from ..kyx.parser import parse_formula
                 ast = parse_formula(text)
                 before = set(table.values())
-                f = formula_to_sympy(ast, table, definitions=tr.defs)
+                f = formula_to_sympy(ast, table, definitions=tr.defs,
+                                     abstraction=tr.abstraction)
                 new = set(table.values()) - before
                 if new or not f.free_symbols <= known:
                     for k in [k for k, v in table.items() if v in new]:
@@ -690,6 +701,7 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
     blocks = _definition_blocks(entry, shared)
     progs = _program_definitions(blocks)
     tr = _Translator(_symbol_table(entry, blocks), defs)
+    tr.abstraction = PolynomialAbstraction(tr.table)
     _definitions_read_no_changed_variable(defs, _ast_bound(entry.problem, set(), progs))
     interpreted = _interpreted_names(blocks)
 
@@ -716,13 +728,22 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
         modes = (Mode("flow", {x: fld.get(x, sympy.Integer(0)) for x in state}, domain),)
     else:
         modes = _loop_modes(modes_data, state, shape.sequence, notes)
+    abstracted = ()
+    if tr.abstraction.terms:
+        modes, facts, abstracted, note = tr.abstraction.finish(modes, state, pre_parts,
+                                                                 tr.divided)
+        pre_parts += facts
+        notes.append(note)
     pre = lattice(sympy.And, tuple(pre_parts))
     premises = ()
     if tr.divisors:
         pre, post, modes, premises = _reciprocals(tr, pre, post, modes, state, notes)
+    premises = abstracted + premises
 
     candidates = _candidates(entry, tr, shape, modes_data[0][4] if not loop else [], modes,
                              pre, post, notes)
+    if loop:
+        candidates = tr.abstraction.with_facts(candidates)
     state_set = set(state)
     params = _parameters(pre, post, modes, candidates, state_set)
     facts = _parameter_facts(pre, state_set)
@@ -735,7 +756,9 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
     return Imported(entry=entry.name, index=index, kind=entry.kind, file=file, spec_name=name,
                     loop=loop, sequence=shape.sequence, state=tuple(state), params=params,
                     pre=pre, post=post, facts=facts, modes=modes, candidates=candidates,
-                    notes=notes, dl_names=dl_names, premises=premises)
+                    notes=notes, dl_names=dl_names, premises=premises,
+                    abstraction="; ".join(t.text() for t in tr.abstraction.terms.values()),
+                    over_approximates=tr.abstraction.over_approximation())
 
 
 def _pinned(conjuncts: list, state: set) -> dict:
@@ -865,7 +888,8 @@ def convert_archive(text: str, file: str | None = None) -> list:
                 out.append(convert_box_entry(e, index=i, file=file, shared=shared,
                                              used_names=used, why_not_spec=str(exc)))
             except Unsupported as box_exc:
-                out.append(Skipped(e.name, i, str(box_exc), e.kind))
+                why = exc if isinstance(exc, NotAbstracted) else box_exc   # names the subterm
+                out.append(Skipped(e.name, i, str(why), e.kind))
         except RecursionError:
             out.append(Skipped(e.name, i, "the problem is too deeply nested", e.kind))
     return out

@@ -1,0 +1,270 @@
+"""Polynomial abstraction of ``exp``, ``sin``, ``cos`` and fractional powers (check-kyx).
+
+Each transcendental subterm of an ODE entry (convert.py) becomes a fresh symbol, the same symbol
+for the same subterm everywhere (pre, post, domain, tests, right-hand sides, annotations), with
+its derivative by the chain rule and the facts that hold of it -- the standard polynomial
+abstraction by differential ghosts (Platzer, "Logical Foundations of Cyber-Physical Systems",
+2018, ch. 12; Sogokon, Mitsch, Tan, Cordwell & Platzer, "Pegasus: sound continuous invariant
+generation", FMSD 2021, its preprocessing; Liu, Zhan & Zhao, EMSOFT 2011):
+
+* ``exp(u)`` (``u`` a polynomial in the entry's symbols): ``z`` with ``z' = z * u'`` (``u'`` the
+  Lie derivative of ``u`` in each mode) and the fact ``z > 0``;
+* ``sin(u)``, ``cos(u)``: ``s``, ``c`` with ``s' = c * u'``, ``c' = -s * u'`` and the fact
+  ``s^2 + c^2 = 1``;
+* ``sqrt(q)``, ``q^(p/n)`` of a term ``q`` that no ODE changes: a parameter ``r`` (``r^p`` for
+  ``q^(p/n)``) with the facts ``r^n = q``, ``r >= 0``, and the PREMISE ``H -> q >= 0`` (``H``
+  the conjuncts of the precondition that mention no abstraction symbol and divide by nothing),
+  decided before any candidate like reciprocals.py's; a rational root of a number is that
+  number (``4^(1/2)`` is 2).
+
+When ``u`` is a term no ODE changes, ``z``, ``s``, ``c`` are parameters (their facts constant).
+The facts join the precondition, and those of state variables also every mode's domain.
+Unsupported, with the construct named: other functions (``tan``, ``ln``, ...), an argument that
+is not a polynomial (a division, ``abs``, a nested ``exp(sin(x))``), a root of a term the ODE
+changes, of a negative number or of a rational term.
+
+Soundness (proofs).  Extend a state ``s`` of the original precondition by ``z = exp(u(s))``,
+``s = sin(u(s))``, ``r = q(s)^(1/n)`` (``q(s) >= 0`` by the premise), ...: it satisfies the
+abstraction's precondition.  Along a run ``x(t)`` of the original, ``z(t) = exp(u(x(t)))`` etc.
+solve the extended ODE (the chain rule; by uniqueness of solutions they are its solution) and
+satisfy the facts throughout (they are identities), so they stay in the extended domains; every
+formula of the abstraction evaluates there as the original does.  So the abstraction, valid,
+gives the original.
+
+Refutations.  The converse fails where facts are lost: ``exp(u)``'s value at a state is not
+algebraic, and ``z > 0`` admits states where ``z != exp(u)``.  Such an abstraction
+OVER-APPROXIMATES (``Imported.over_approximates``): a counterexample of it is not one of the
+entry, and check-kyx reports "not proved" (:func:`abstracted_plan`), never "false".  Roots are
+EXACT: ``r^n = q & r >= 0`` with ``q >= 0`` has the one solution ``r = q^(1/n)``, so every state
+of the abstraction's precondition is an original state extended, and a counterexample of an
+entry whose only abstractions are roots is a real one.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import sympy
+
+from ..errors import Unsupported
+from ..maths.lie import lie_derivative
+from ..spec.formula import to_infix
+from .reciprocals import has_division
+
+__all__ = ["PolynomialAbstraction", "AbstractedTerm", "NotAbstracted", "abstracted_plan",
+           "abstracted_outcome"]
+
+
+class NotAbstracted(Unsupported):
+    """A transcendental subterm outside the abstraction (nested, of a non-polynomial term, a
+    root of a changing term): the entry's reason, also when the box fragment is tried after."""
+
+
+@dataclass(frozen=True)
+class AbstractedTerm:
+    """One abstracted subterm: ``kind`` is ``exp``, ``trig`` (``symbols`` = (sin, cos)) or
+    ``root`` (``argument`` the radicand, ``index`` n)."""
+
+    kind: str
+    argument: sympy.Expr
+    symbols: tuple
+    index: int = 1
+
+    @property
+    def exact(self) -> bool:
+        return self.kind == "root"
+
+    def facts(self) -> list:
+        if self.kind == "exp":
+            return [sympy.Gt(self.symbols[0], 0, evaluate=False)]
+        if self.kind == "trig":
+            s, c = self.symbols
+            return [sympy.Eq(s ** 2 + c ** 2, 1, evaluate=False)]
+        (r,) = self.symbols
+        return [sympy.Eq(r ** self.index, self.argument, evaluate=False),
+                sympy.Gt(r, 0, evaluate=False) if self.argument.is_number
+                else sympy.Ge(r, 0, evaluate=False)]
+
+    def derivatives(self, du) -> dict:
+        """symbol -> its right-hand side, ``du`` the Lie derivative of the argument."""
+        if self.kind == "exp":
+            (z,) = self.symbols
+            return {z: sympy.expand(z * du)}
+        s, c = self.symbols
+        return {s: sympy.expand(c * du), c: sympy.expand(-s * du)}
+
+    def text(self) -> str:
+        u = to_infix(self.argument)
+        if self.kind == "exp":
+            return f"{self.symbols[0].name} = exp({u})"
+        if self.kind == "trig":
+            return f"{self.symbols[0].name} = sin({u}), {self.symbols[1].name} = cos({u})"
+        return f"{self.symbols[0].name} = ({u})^(1/{self.index})"
+
+
+class PolynomialAbstraction:
+    """The abstracted subterms of one entry (the hooks of kyx/to_sympy.py: ``FUNCTIONS``,
+    :meth:`function`, :meth:`root`); ``table`` is convert's symbol table (dL name -> symbol,
+    with ``taken`` spec names)."""
+
+    FUNCTIONS = frozenset({"exp", "sin", "cos", "sqrt"})
+
+    def __init__(self, table):
+        self.table = table
+        self.terms: dict = {}        # (kind, argument, index) -> AbstractedTerm
+        self.frozen = False          # after finish: no new subterm (its facts would be missing)
+        self.shown: dict = {}        # abstraction symbol -> its subterm as text
+        self.state_facts: list = []  # the facts of its state variables (in every domain)
+
+    # -- the hooks of to_sympy -------------------------------------------------------------
+    def function(self, name: str, args: list) -> sympy.Expr:
+        """``exp(u)``, ``sin(u)``, ``cos(u)``, ``sqrt(q)`` -> a number or an abstraction
+        symbol."""
+        if len(args) != 1:
+            raise NotAbstracted(f"{name} with {len(args)} arguments")
+        u = self.argument(name, args[0])
+        if name == "sqrt":
+            return self.root(u, 2)
+        if u == 0:
+            return sympy.Integer(0 if name == "sin" else 1)
+        if name == "exp":
+            return self.term("exp", u, ("exp",)).symbols[0]
+        s, c = self.term("trig", u, ("sin", "cos")).symbols
+        return s if name == "sin" else c
+
+    def root(self, base, n: int) -> sympy.Expr:
+        """``base^(1/n)``: a rational number when it is one, else a parameter (see the
+        module)."""
+        q = self.argument(f"the fractional power ^(1/{n})", base)
+        if q.is_number:
+            if q < 0:
+                raise NotAbstracted(f"fractional power ({q})^(1/{n}) of a negative number")
+            num, exact_num = sympy.integer_nthroot(int(q.p), n)
+            den, exact_den = sympy.integer_nthroot(int(q.q), n)
+            if exact_num and exact_den:
+                return sympy.Rational(num, den)
+        return self.term("root", q, ("root",), n).symbols[0]
+
+    # -- the subterms ----------------------------------------------------------------------
+    def argument(self, what: str, u) -> sympy.Expr:
+        """``u`` as it must be: a polynomial in the entry's own symbols."""
+        u = sympy.expand(u)
+        shown = {s: sympy.Symbol(self.shown[s]) for s in u.free_symbols if s in self.shown}
+        if shown:
+            raise NotAbstracted(f"{what} of {u.xreplace(shown)}: nested transcendental "
+                                f"functions are not abstracted")
+        if has_division(u) or u.has(sympy.Abs, sympy.Min, sympy.Max, sympy.Piecewise) \
+                or not u.is_polynomial(*u.free_symbols):
+            raise NotAbstracted(f"{what} of the non-polynomial term {u}")
+        return u
+
+    def term(self, kind: str, u, names: tuple, index: int = 1) -> AbstractedTerm:
+        key = (kind, u, index)
+        t = self.terms.get(key)
+        if t is None:
+            if self.frozen:
+                raise NotAbstracted(f"{names[0]}({to_infix(u)}) occurs only in an invariant "
+                                  f"hint (no abstraction variable for it)")
+            t = self.terms[key] = AbstractedTerm(kind, u, tuple(
+                self.symbol(n, u, index) for n in names), index)
+        return t
+
+    def symbol(self, name: str, u, index: int) -> sympy.Symbol:
+        """A fresh symbol, its dL-side name the subterm (for counterexamples)."""
+        n = len(self.terms) + 1
+        spec = f"{name}_{n}"
+        while spec in self.table.taken:
+            n += 1
+            spec = f"{name}_{n}"
+        self.table.taken.add(spec)
+        sym = sympy.Symbol(spec, real=True)
+        shown = f"({u})^(1/{index})" if name == "root" else f"{name}({u})"
+        self.table[shown] = sym
+        self.shown[sym] = shown
+        return sym
+
+    # -- the entry -------------------------------------------------------------------------
+    @property
+    def exact(self) -> bool:
+        return all(t.exact for t in self.terms.values())
+
+    def finish(self, modes: tuple, state: list, pre_parts: list, divided=()) -> tuple:
+        """The modes with the abstraction's state variables (appended to ``state``) and their
+        facts in every domain -> (modes, the facts for the precondition, the premises, a
+        note); no new subterm after it.  ``divided``: the conjuncts that divided by a term as
+        written (never a hypothesis of a premise, as in reciprocals.py)."""
+        self.frozen = True
+        original = set(state)
+        facts, state_facts, premises = [], self.state_facts, []
+        moving = []
+        for t in self.terms.values():
+            changed = t.argument.free_symbols & original
+            if t.kind == "root" and changed:
+                raise NotAbstracted(f"fractional power ({to_infix(t.argument)})^(1/{t.index}) "
+                                  f"of a term the ODE changes ({sorted(s.name for s in changed)[0]}')")
+            facts += t.facts()
+            if changed:
+                moving.append(t)
+                state += [s for s in t.symbols if s not in state]
+                state_facts += t.facts()
+            if t.kind == "root" and not t.argument.is_number:
+                premises.append(self.premise(t, [h for h in pre_parts if h not in divided]))
+        out = []
+        for m in modes:
+            fld = dict(m.field)
+            for t in moving:
+                du = lie_derivative(t.argument, {x: m.field.get(x, sympy.Integer(0))
+                                                 for x in original})
+                fld.update(t.derivatives(du))
+            domain = m.domain if not state_facts else sympy.And(m.domain, *state_facts)
+            out.append(dataclasses.replace(m, field=fld, domain=domain))
+        return tuple(out), facts, tuple(premises), self.note()
+
+    def with_facts(self, candidates: list) -> list:
+        """A loop's candidates, each with the facts of the state variables: they hold at the
+        start (the precondition) and throughout (every domain), and a loop's ``J -> post``
+        has no domain to take them from."""
+        if not self.state_facts:
+            return candidates
+        return [dataclasses.replace(c, parts=tuple(dict.fromkeys(c.parts + tuple(
+            self.state_facts)))) for c in candidates]
+
+    def premise(self, t: AbstractedTerm, pre_parts: list) -> tuple:
+        """(name, ``H -> q >= 0``, description) for the root ``t``."""
+        H = sympy.And(*[h for h in pre_parts if not has_division(h)
+                        and not h.free_symbols & set(self.shown)])
+        r = t.symbols[0]
+        return (f"root/{r.name}", sympy.Implies(H, sympy.Ge(t.argument, 0), evaluate=False),
+                f"the precondition shows {to_infix(t.argument)} >= 0 (the radicand of {r.name})")
+
+    def note(self) -> str:
+        texts = "; ".join(t.text() for t in self.terms.values())
+        how = ("exact: every state of it is one of the entry" if self.exact else
+               "over-approximating: its counterexamples are not the entry's")
+        return (f"Polynomial abstraction ({how}): {texts} (derivatives by the chain rule, "
+                f"facts in the precondition and the domains).")
+
+    def over_approximation(self) -> str:
+        """Why a counterexample of the abstraction need not be one of the entry ('' if
+        exact)."""
+        lossy = [f"{t.text()} (only {', '.join(to_infix(f) for f in t.facts())} kept)"
+                 for t in self.terms.values() if not t.exact]
+        return f"the polynomial abstraction {'; '.join(lossy)}" if lossy else ""
+
+
+def abstracted_outcome(outcome, abstraction: str, over_approximates: str):
+    """The outcome of an abstracted entry: its reason names the abstraction; a "false" of an
+    over-approximating one is "not proved" (its counterexample is one of the abstraction)."""
+    if outcome.verdict == "false" and over_approximates:
+        return dataclasses.replace(
+            outcome, verdict="not_proved",
+            reason=(f"the abstraction is false, not shown for the entry ({over_approximates}): "
+                    f"{outcome.reason}"), time=None)
+    return dataclasses.replace(outcome, reason=f"{outcome.reason}; abstraction: {abstraction}")
+
+
+def abstracted_plan(plan, abstraction: str, over_approximates: str):
+    """The plan (a generator, see runner.py) with its outcome through
+    :func:`abstracted_outcome`."""
+    outcome = yield from plan
+    return abstracted_outcome(outcome, abstraction, over_approximates)

@@ -1,0 +1,136 @@
+"""Polynomial abstraction of exp, sin, cos and fractional powers (kyximport/abstraction.py):
+true entries proved, false ones never proved, and never "false" where the abstraction
+over-approximates; what stays outside it is unsupported with the construct named."""
+from __future__ import annotations
+
+import re
+
+import pytest
+import sympy
+
+from stationkeep_cli.errors import Unsupported
+from stationkeep_cli.kyx.parser import parse_formula
+from stationkeep_cli.kyx.to_sympy import formula_to_sympy
+from stationkeep_cli.kyximport.check import check_imported
+from stationkeep_cli.kyximport.convert import Imported, Skipped, convert_archive
+
+EXP = "Definitions import kyx.math.exp; End."
+TRIG = "Definitions import kyx.math.sin; import kyx.math.cos; End."
+
+
+def entry(name: str, problem: str, variables: str = "Real x;", definitions: str = "") -> str:
+    return (f'ArchiveEntry "{name}"\n{definitions}\nProgramVariables {variables} End.\n'
+            f"Problem {problem}\nEnd.\nEnd.\n")
+
+
+TRUE = [
+    entry("a conserved quantity with exp (Lotka-Volterra)",
+          "x > 0 & y > 0 & K0 = exp(-x-3*y)*x*y^3 -> [{x' = 3*x - 3*x*y, y' = x*y - y}] "
+          "exp(-x-3*y)*x*y^3 = K0", "Real x, y, K0;", EXP),
+    entry("a rotation stays on its circle",
+          "x = sin(p) & y = -cos(p) -> [{x' = cos(p), y' = sin(p), p' = 1}] x^2 + y^2 = 1",
+          "Real x, y, p;", TRIG),
+    entry("a loop of rotations both ways",
+          "x = sin(p) & y = -cos(p) -> [{ {x' = cos(p), y' = sin(p), p' = w} ++ "
+          "{x' = -cos(p), y' = -sin(p), p' = -w} }*@invariant(x = w*sin(p) & y = -w*cos(p))] "
+          "x^2 + y^2 = w^2", "Real x, y, p, w;", TRIG).replace("x = sin(p) & y = -cos(p)",
+                                                              "w = 1 & x = sin(p) & y = -cos(p)"),
+    entry("exp of a parameter is positive", "x = 1 -> [{x' = exp(k)*x}] x > 0",
+          "Real x, k;", EXP),
+    entry("the square root of a constant", "x = 0 -> [{x' = 3^(1/2) - 1}] x >= 0"),
+    entry("the square root of a parameter", "a >= 1 & x = 0 -> [{x' = a^(1/2) - 1}] x >= 0",
+          "Real x, a;"),
+]
+
+# false, and the abstraction says so too (its zero run refutes it): never "false" when the
+# abstraction loses facts, "false" when it is exact (roots)
+FALSE_LOSSY = entry("false: exp(x) grows past 2", "x = 0 -> [{x' = 1}] exp(x) <= 2",
+                    definitions=EXP)
+# true, but its abstraction is false (exp(0) = 1 is lost): reported "false" it would be wrong
+TRUE_BUT_LOST = entry("true: exp(0) = 1, a value the abstraction loses",
+                      "x = 0 -> [{x' = 0}] exp(x) = 1", definitions=EXP)
+FALSE_EXACT = entry("false: x = 2 passes sqrt(2)", "x = 2 -> [{x' = 1}] x <= 2^(1/2)")
+NO_PREMISE = entry("not proved: the radicand may be negative",
+                   "x = 0 -> [{x' = sqrt(a)}] x >= 0", "Real x, a;",
+                   "Definitions import kyx.math.sqrt; End.")
+# the same problem written by hand without the exp: false, refuted
+POLYNOMIAL = entry("false: z = exp(x) by hand", "x = 0 & z > 0 -> [{x' = 1, z' = z}] z <= 2",
+                   "Real x, z;")
+
+UNSUPPORTED = [
+    (entry("tan", "x = 0 -> [{x' = tan(x)}] x >= 0",
+           definitions="Definitions import kyx.math.tan; End."), "non-polynomial function tan"),
+    (entry("nested", "x = 0 -> [{x' = exp(sin(x))}] x >= 0",
+           definitions="Definitions import kyx.math.exp; import kyx.math.sin; End."),
+     r"exp of sin\(x\): nested"),
+    (entry("exp of a rational term", "x = 1 -> [{x' = exp(1/x)}] x >= 0", definitions=EXP),
+     "exp of the non-polynomial term"),
+    (entry("exp of abs", "x = 1 -> [{x' = 1}] exp(abs(x)) >= 1",
+           definitions="Definitions import kyx.math.exp; import kyx.math.abs; End."),
+     "exp of the non-polynomial term"),
+    (entry("root of a changing term", "x = 1 -> [{x' = 1}] x^(1/2) >= 0"),
+     r"fractional power \(x\)\^\(1/2\) of a term the ODE changes"),
+    (entry("root of a negative number", "x = 1 -> [{x' = (-2)^(1/3)}] x >= 0"),
+     "negative number"),
+]
+
+
+def test_without_the_abstraction_to_sympy_still_refuses_exp():
+    with pytest.raises(Unsupported, match="non-polynomial function exp"):
+        formula_to_sympy(parse_formula("exp(x) > 0"), {})
+
+
+def test_conversion_abstracts_with_the_chain_rule_and_the_facts():
+    lv, rot = (convert_archive(text, "a.kyx")[0] for text in TRUE[:2])
+    assert isinstance(lv, Imported) and lv.over_approximates
+    x, y = lv.state[:2]
+    (z,) = [s for s in lv.state if s.name.startswith("exp")]
+    assert lv.dl_names[z] == "exp(-x - 3*y)"
+    fx, fy = lv.modes[0].field[x], lv.modes[0].field[y]
+    assert sympy.expand(lv.modes[0].field[z] - z * (-fx - 3 * fy)) == 0
+    assert sympy.Gt(z, 0) in lv.pre.args and lv.modes[0].domain == sympy.Gt(z, 0)
+    # the same subterm is the same symbol in the pre- and the postcondition
+    assert z in lv.post.free_symbols and z in lv.pre.free_symbols
+    assert any("Polynomial abstraction" in n for n in lv.notes)
+    s, c = (next(v for v in rot.state if v.name.startswith(k)) for k in ("sin", "cos"))
+    assert rot.modes[0].field[s] == c and rot.modes[0].field[c] == -s
+    assert sympy.Eq(s ** 2 + c ** 2, 1) in rot.pre.args
+
+
+def test_roots_are_exact_parameters_with_a_premise():
+    const, param = (convert_archive(text, "a.kyx")[0] for text in TRUE[4:6])
+    assert not const.over_approximates and not param.over_approximates and not const.premises
+    (r,) = [p for p in const.params if p.name.startswith("root")]
+    assert sympy.Eq(r ** 2, 3) in const.facts.args and sympy.Gt(r, 0) in const.facts.args
+    (name, premise, _), = param.premises
+    a = next(p for p in param.params if p.name == "a")
+    assert name.startswith("root/") and premise.args[1] == sympy.Ge(a, 0)
+    # a rational root is the number itself
+    four = convert_archive(entry("four", "x = 0 -> [{x' = 4^(1/2)}] x >= 0"), "a.kyx")[0]
+    assert four.modes[0].field[four.state[0]] == 2 and not four.abstraction
+
+
+@pytest.mark.parametrize("text, reason", UNSUPPORTED)
+def test_outside_the_abstraction_is_unsupported_with_the_construct(text, reason):
+    (item,) = convert_archive(text, "u.kyx")
+    assert isinstance(item, Skipped)
+    assert re.search(reason, item.reason), item.reason
+
+
+def test_true_entries_proved_false_ones_never_false_when_over_approximated():
+    text = "\n".join(TRUE + [FALSE_LOSSY, TRUE_BUT_LOST, FALSE_EXACT, NO_PREMISE, POLYNOMIAL])
+    out, interrupted = check_imported(convert_archive(text, "a.kyx"), jobs=1, timeout=5)
+    assert not interrupted
+    v = {o.entry: o for o in out}
+    for o in out[:len(TRUE)]:
+        assert o.verdict == "proved", (o.entry, o.reason)
+        assert "abstraction:" in o.reason
+    assert v["false: z = exp(x) by hand"].verdict == "false"
+    for name in ["false: exp(x) grows past 2", "true: exp(0) = 1, a value the abstraction loses"]:
+        assert v[name].verdict == "not_proved", (name, v[name].reason)
+        assert "the abstraction is false, not shown for the entry" in v[name].reason
+    exact = v["false: x = 2 passes sqrt(2)"]
+    assert exact.verdict == "false" and exact.counterexample["x"] == "2"
+    premise = v["not proved: the radicand may be negative"]
+    assert premise.verdict == "not_proved" and "a >= 0" in premise.reason
+    assert sympy.Rational(premise.counterexample["a"]) < 0
