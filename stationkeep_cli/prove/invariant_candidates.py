@@ -1,6 +1,6 @@
 """The candidates of invariant generation (invgen.py), cheap first: atoms of init, post and the
 domains with both signs; level sets of first integrals through init; Darboux polynomials;
-Lyapunov quadratics of linearisations, solved exactly over QQ; numeric certificates rounded to
+(Lyapunov quadratics: lyapunov_candidates.py); numeric certificates rounded to
 rationals.  Nothing here is trusted: each candidate is a formula that invgen.py proves (init
 implies it, it is invariant) or discards.  The levels ``max over init`` are exact where init fixes
 the polynomial's value, else suggested by in-process queries (backends/queries).
@@ -19,8 +19,8 @@ from ..maths.lie import atoms_nnf
 from ..spec.formula import to_infix
 
 __all__ = ["Problem", "Guess", "atom_guesses", "factor_guesses", "space_guesses", "level_guesses", "init_bound_levels",
-           "darboux_results", "integral_polynomials", "darboux_guesses", "lyapunov_quadratic",
-           "lyapunov_guesses", "rounded_polynomial", "normal_form", "known_atoms"]
+           "darboux_results", "integral_polynomials", "darboux_guesses", "suggested_upper_levels",
+           "rounded_polynomial", "normal_form", "known_atoms"]
 
 
 @dataclass(frozen=True)
@@ -212,7 +212,7 @@ def _rational_above(v, den: int = 1000) -> sympy.Rational | None:
         return None
 
 
-def _climb(W, start, context, timeout_s: float) -> list:
+def suggested_upper_levels(W, start, context, timeout_s: float) -> list:
     """Upper levels of W over ``start`` suggested by queries (never trusted): the value at a
     model, climbing while a model with a larger value exists, then an upper bound by
     doubling and bisection.  [] when no model is found."""
@@ -265,7 +265,7 @@ def level_guesses(problem: Problem, W, found_by: str, stage: str, *,
     out = []
     for sign, rel in ((1, sympy.Le), (-1, sympy.Ge)):
         levels = init_bound_levels(sign * W, problem.init)
-        levels += _climb(sign * W, problem.init, problem.context, timeout_s)
+        levels += suggested_upper_levels(sign * W, problem.init, problem.context, timeout_s)
         for c in dict.fromkeys(levels):
             if c is None or not c.is_real:
                 continue
@@ -436,53 +436,6 @@ def space_guesses(results: list) -> list:
             how = (f"Darboux polynomial {to_infix(q)} of {where} (a basis polynomial of the "
                    f"space of cofactor {to_infix(cofactor)})")
             out += [Guess(rel(q, 0, evaluate=False), how, "spaces") for rel in _SIGNS]
-    return out
-
-
-def lyapunov_quadratic(fld: Mapping, variables: tuple):
-    """V = x^T P x with A^T P + P A = -I, A the Jacobian of ``fld`` at the origin, solved
-    exactly over QQ (None when the origin is no equilibrium, A is not rational or the
-    equation has no symmetric solution)."""
-    n = len(variables)
-    if n == 0 or n > 6:
-        return None
-    origin = {x: 0 for x in variables}
-    rhs = {x: sympy.sympify(fld.get(x, 0), strict=True) for x in variables}
-    if any(sympy.expand(rhs[x].subs(origin)) != 0 for x in variables):
-        return None
-    A = sympy.Matrix(n, n, lambda i, j: sympy.diff(rhs[variables[i]], variables[j]).subs(origin))
-    if any(not a.is_Rational for a in A):
-        return None
-    ps = sympy.symbols(f"_p0:{n * (n + 1) // 2}")
-    it = iter(ps)
-    P = sympy.zeros(n, n)
-    for i in range(n):
-        for j in range(i, n):
-            P[i, j] = P[j, i] = next(it)
-    eqs = list(A.T * P + P * A + sympy.eye(n))
-    sol = sympy.solve(eqs, ps, dict=True)
-    if len(sol) != 1 or len(sol[0]) != len(ps):
-        return None
-    P = P.subs(sol[0])
-    x = sympy.Matrix(variables)
-    V = sympy.expand((x.T * P * x)[0, 0])
-    return V if V.free_symbols else None
-
-
-def lyapunov_guesses(problem: Problem) -> list:
-    """Stage 4: level sets of each mode's Lyapunov quadratic through init."""
-    out = []
-    for o in problem.odes:
-        params = set(problem.parameters)
-        if params and any(sympy.sympify(v, strict=True).free_symbols & params
-                          for v in o.field.values()):
-            continue
-        V = lyapunov_quadratic(o.field, tuple(problem.state))
-        if V is None:
-            continue
-        where = f"mode {o.mode}" if o.mode else "the ODE"
-        out += level_guesses(problem, V, f"Lyapunov quadratic {to_infix(V)} of {where}'s "
-                             "linearisation (A^T P + P A = -I over QQ)", "lyapunov")
     return out
 
 

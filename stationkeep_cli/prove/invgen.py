@@ -62,8 +62,8 @@ from .components import independent_parts
 from .invariance import MAX_DEGREE, ODE, degree_bound, invariance_plan
 from .invariant_candidates import (Guess, Problem, atom_guesses, darboux_guesses,
                                    darboux_results, factor_guesses, integral_polynomials,
-                                   known_atoms, level_guesses, lyapunov_guesses, normal_form,
-                                   space_guesses)
+                                   known_atoms, level_guesses, normal_form, space_guesses)
+from .lyapunov_candidates import lyapunov_guesses
 from .plans import parallel
 
 __all__ = ["Problem", "Guess", "Conjunct", "Generated", "generation_plan", "STAGES",
@@ -177,7 +177,7 @@ class _Generation:
         if stage == "spaces":
             return space_guesses(self._darboux)
         if stage == "lyapunov":
-            return lyapunov_guesses(P)
+            return lyapunov_guesses(P, self.deadline)
         if stage == "sos":
             from .sos_barrier import sos_available, sos_guesses
             if not sos_available():

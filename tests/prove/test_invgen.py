@@ -11,8 +11,8 @@ from cases import CTX, GENERATION_CASES, SYMBOLS
 from stationkeep_cli.maths.lie import lie_derivative
 from stationkeep_cli.prove.invariance import ODE
 from stationkeep_cli.prove.invariant_candidates import (Guess, Problem, init_bound_levels,
-                                                        level_guesses, lyapunov_quadratic,
-                                                        rounded_polynomial)
+                                                        level_guesses, rounded_polynomial)
+from stationkeep_cli.prove.lyapunov_candidates import lyapunov_quadratic
 from stationkeep_cli.prove.invgen import STAGES, generation_plan, spec_problem
 from stationkeep_cli.spec.formula import parse_formula
 
