@@ -77,10 +77,12 @@ def _discharge(ob: Obligation, backend: str, timeout: float) -> Result:
     known = _DECIDED.get(key)
     if known is not None:
         return replace(known, obligation_id=ob.id, seconds=0.0, cached=True)
-    r = exactly_true(ob, expand=True) or _simplified_true(ob)
+    r = exactly_true(ob, expand=True)
     left = timeout
     if r is None and backend == "z3":
         r, left = _z3_with_boxes(ob, timeout)
+    elif r is None:
+        r = _simplified_true(ob)
     if r is None:
         r = combine(ob, [b.check(ob, left) for b in _backends(backend)])
     if r.verdict in (Verdict.PROVED, Verdict.REFUTED):
@@ -103,16 +105,20 @@ def _z3_stage(stages: str):
 
 
 def _z3_with_boxes(ob: Obligation, timeout: float) -> tuple:
-    """z3's short first attempt, then, as the decider does (auto, z3), exact interval branch
-    and prune on bounded parts, then the rest of z3: (a Result, or None when neither answered;
-    the time left for the rest).  z3's first attempt answers about nine tenths of the
-    premises of basic+essential in a few ms, where the boxes proved 11 of 163 and cost 2 ms
-    each; the boxes are for what z3 does not answer at once (a z3 answer is sound in any
+    """z3's short first attempt; then exact simplification (``_simplified_true``) and, as the
+    decider does (auto, z3), exact interval branch and prune on bounded parts; then the rest
+    of z3: (a Result, or None when none answered; the time left for the rest).  z3's first
+    attempt answers about nine tenths of the premises of basic+essential in a few ms, where
+    the boxes proved 11 of 163 and cost 2 ms each, and the simplification 17 of 191 at
+    0.6 ms each; they are for what z3 does not answer at once (a z3 answer is sound in any
     order: a proof is a proof, a counterexample is re-checked exactly by ``Backend.check``)."""
     from ..backends.intervals import proved_on_boxes
     start = time.monotonic()
     r = _z3_stage("quick").check(ob, timeout)
     if r.verdict in (Verdict.PROVED, Verdict.REFUTED, Verdict.ERROR):
+        return r, timeout
+    r = _simplified_true(ob)
+    if r is not None:
         return r, timeout
     r = proved_on_boxes(ob, timeout, _SIMPLIFIER[0] if _SIMPLIFIER else None)
     # z3 gets what is left of the limit (the task is killed at limit + grace)

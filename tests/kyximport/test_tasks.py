@@ -104,3 +104,21 @@ def test_z3_first_then_the_boxes_then_the_rest_of_z3(monkeypatch):
     tasks._DECIDED.clear()
     r = tasks.check(bad, "z3", 5.0)
     assert r.verdict is Verdict.REFUTED and r.backend == "z3"
+
+
+def test_exact_simplification_after_z3s_first_attempt(monkeypatch):
+    """With z3 (the default), exact simplification decides what z3's first attempt leaves;
+    with another backend it comes before the backend, as before."""
+    from stationkeep_cli.backends import z3backend
+    from stationkeep_cli.kyximport import tasks
+    valid = _ob(sympy.Implies((x > 0) & (y > 0), (y > 0) | (x < 0)))
+    assert tasks.exactly_true(valid, expand=True) is None
+    r = tasks.check(valid, "z3", 5.0)
+    assert r.verdict is Verdict.PROVED and r.backend == "z3"
+    monkeypatch.setattr(z3backend, "_quick_attempt", lambda ob, budget: None)
+    tasks._DECIDED.clear()
+    r = tasks.check(valid, "z3", 5.0)
+    assert r.verdict is Verdict.PROVED and r.reason == "valid by exact simplification"
+    tasks._DECIDED.clear()
+    bad = _ob(sympy.Implies((x > 0) & (y > 0), (y > 1) | (x < 0)))
+    assert tasks.check(bad, "z3", 5.0).verdict is Verdict.REFUTED
