@@ -312,12 +312,29 @@ def _unconstrained(ob: Obligation) -> tuple:
     f, mentioned, hyps = ob.closed_formula, set(), []
     while isinstance(f, sympy.Implies):
         h, f = f.args
-        mentioned |= h.free_symbols
-        hyps.append(h)
-    free = sorted(s.name for s in f.free_symbols - mentioned)
-    hypotheses = tuple((Obligation(ob.id, h, "", ob.provenance, ob.kind), h.free_symbols)
-                       for h in hyps)
-    return (Obligation(ob.id, f, "", ob.provenance, ob.kind), f.free_symbols), free, hypotheses
+        hsyms = _free_symbols(h)
+        mentioned |= hsyms
+        hyps.append((h, hsyms))
+    fsyms = _free_symbols(f)
+    free = sorted(s.name for s in fsyms - mentioned)
+    hypotheses = tuple((Obligation(ob.id, h, "", ob.provenance, ob.kind), hsyms)
+                       for h, hsyms in hyps)
+    return (Obligation(ob.id, f, "", ob.provenance, ob.kind), fsyms), free, hypotheses
+
+
+_FREE: dict = {}          # formula -> its free symbols (sympy walks the tree on every ask)
+
+
+def _free_symbols(f) -> frozenset:
+    """``f.free_symbols``, remembered: the premises of one search share their hypotheses (the
+    domain, the context, the cuts), and sympy recomputes the set on every ask (a quarter of
+    ``refuted_by``'s time)."""
+    out = _FREE.get(f)
+    if out is None:
+        if len(_FREE) >= MEMO_MAX:
+            _FREE.clear()
+        out = _FREE[f] = frozenset(f.free_symbols)
+    return out
 
 
 def invariance(ode, inv, prefix: str, provenance: Provenance, backend: str, timeout: float,
