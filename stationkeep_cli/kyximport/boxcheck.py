@@ -17,6 +17,7 @@ import time
 import sympy
 
 from ..backends.base import Result, Verdict, format_value
+from ..kyx.to_sympy import lattice
 from ..obligation import Obligation, Provenance
 from ..prove.programs import (Candidate, CandidateRequest, InvarianceAnswer,
                               InvarianceQuestion, RunQuestion, proof_plan, refutation_plan)
@@ -34,7 +35,9 @@ def invariant_candidates(req: CandidateRequest, problem: BoxProblem,
     """The invariants to try for a loop (``req.kind == "loop"``) or an ODE, in order: the
     annotations (given), for an ODE the invariant of the loop around it, the tactics'
     loop(...)/dC(...) formulas (given, unless ``hints`` is off), then the guesses (the goal
-    after it, the precondition, both; for an ODE also the tests on the way to it)."""
+    after it, the precondition, both; for an ODE also the tests on the way to it).  The
+    conjunctions are built once (``to_sympy.lattice``: the plans ask again for the same
+    requests; 47 distinct of 152 in basic+essential)."""
     out: list = []
 
     def add(source, formula, given=True):
@@ -55,28 +58,30 @@ def invariant_candidates(req: CandidateRequest, problem: BoxProblem,
         if pre is not sympy.true:
             add("the precondition (guess)", pre, False)
             if goal is not None:
-                add("precondition & postcondition (guess)", sympy.And(pre, goal), False)
+                add("precondition & postcondition (guess)", lattice(sympy.And, (pre, goal)), False)
         return out
     then = [goal] if goal is not None else []
     if req.node.cuts:
         add("@invariant on the ODE (differential cuts in order, then the goal)",
-            sympy.And(*req.node.cuts, *then))
+            lattice(sympy.And, (*req.node.cuts, *then)))
     outer = req.loop_invariants[:1]
     if outer:
         add("the invariant of the loop around the ODE", outer[0])
     if hints and problem.cut_hints:
         # the tactic's cuts belong to some ODE of the entry: tried after the loop invariant
         add("dC/diffInvariant in the tactic (cuts in order, then the goal)",
-            sympy.And(*problem.cut_hints, *then))
+            lattice(sympy.And, (*problem.cut_hints, *then)))
         if len(problem.cut_hints) > 1:
             for h in problem.cut_hints:
-                add("one dC/diffInvariant of the tactic, then the goal", sympy.And(h, *then))
+                add("one dC/diffInvariant of the tactic, then the goal",
+                    lattice(sympy.And, (h, *then)))
     if req.tests:
         add("the tests before the ODE & the loop invariant (guess)",
-            sympy.And(*req.tests, *(outer or then)), False)
+            lattice(sympy.And, (*req.tests, *(outer or then))), False)
     add("the goal after the ODE (guess)", goal, False)
     if req.node.domain is not sympy.true and goal is not None:
-        add("the domain & the goal (guess)", sympy.And(req.node.domain, goal), False)
+        add("the domain & the goal (guess)", lattice(sympy.And, (req.node.domain, goal)),
+            False)
     if pre is not sympy.true:
         add("the precondition (guess)", pre, False)
     return out

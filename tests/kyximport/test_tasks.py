@@ -91,7 +91,8 @@ def test_z3_first_then_the_boxes_then_the_rest_of_z3(monkeypatch):
     from stationkeep_cli.backends import z3backend
     from stationkeep_cli.kyximport import tasks
     box = _ob(sympy.Implies((x >= 0) & (x <= 1) & (y >= 0) & (y <= 1), x * y - x - y <= 1))
-    bad = _ob(sympy.Implies((x >= 0) & (x <= 1) & (y >= 0) & (y <= 1), x * y <= sympy.Rational(1, 2)))
+    bad = _ob(sympy.Implies((x >= 0) & (x <= 1) & (y >= 0) & (y <= 1),
+                            x * y <= sympy.Rational(1, 2)))
     r = tasks.check(box, "z3", 5.0)
     assert r.verdict is Verdict.PROVED and r.backend == "z3"
     r = tasks.check(bad, "z3", 5.0)
