@@ -165,6 +165,9 @@ class _Translator:
             if t.op == "*":
                 return a * b
             if t.op == "/":
+                quotient = self.quotient(a, b)
+                if quotient is not None:
+                    return quotient
                 if b.is_number:
                     if b.is_zero is not False:     # also abs(0), min(0, 1): unevaluated
                         raise Unsupported("division by zero")
@@ -177,8 +180,7 @@ class _Translator:
             if t.op == "^":
                 if not b.is_number:
                     raise Unsupported(f"power with the non-numeric exponent {b} (not polynomial)")
-                if not b.is_Integer and b.is_Rational and self.abstraction is not None:
-                    a, b = self.abstraction.root(a, b.q), sympy.Integer(b.p)  # (a^(1/q))^p
+                a, b = self.rooted(a, b)
                 if not b.is_Integer:
                     raise Unsupported(f"power with the non-integer exponent {b} (not polynomial)")
                 if b < 0:
@@ -201,6 +203,20 @@ class _Translator:
         if isinstance(t, A.TermHole):
             raise Unsupported("exercise blank in a term")
         raise Unsupported(f"term {type(t).__name__} is not real arithmetic")
+
+    def quotient(self, a, b):
+        """``a/b`` by the abstraction (a division by a root made polynomial), else None."""
+        if self.abstraction is None or b.is_number:
+            return None
+        return self.abstraction.quotient(a, b)
+
+    def rooted(self, a, b) -> tuple:
+        """``a^b`` as ``(a', b')`` with ``b'`` an integer when the abstraction takes a
+        fractional ``b`` (``a^(p/q) = a'^b'``), else ``(a, b)``."""
+        if b.is_Integer or not b.is_Rational or self.abstraction is None:
+            return a, b
+        base, k = self.abstraction.root(a, b.q, b.p)
+        return base, sympy.Integer(k)
 
     def piecewise_term(self, name: str, args: tuple) -> sympy.Expr:
         """``abs(a)``, ``min(a, b)``, ``max(a, b)`` as unevaluated Abs, Min, Max."""
@@ -285,7 +301,8 @@ def formula_to_sympy(ast, symbols: MutableMapping[str, sympy.Symbol] | None = No
     ``divisors`` (a list, ``polynomial=False``) gets every non-constant divisor as written;
     ``piecewise``: ``abs``, ``min``, ``max`` become sympy's unevaluated Abs, Min, Max (for
     kyx/eliminate.py to split) instead of :class:`Unsupported`; ``abstraction`` (an object
-    with ``FUNCTIONS``, ``function(name, args)`` and ``root(base, n)``, see
+    with ``FUNCTIONS``, ``function(name, args)``, ``root(base, n, p) -> (base', k)`` and
+    ``quotient(a, b)`` (``a/b`` without a division, or None), see
     kyximport/abstraction.py): those functions and ``a^(p/n)`` become its symbols."""
     return _Translator({} if symbols is None else symbols, definitions, strict,
                        polynomial, divisors, piecewise, abstraction).formula(ast)

@@ -72,7 +72,7 @@ class AbstractedTerm:
 
     @property
     def exact(self) -> bool:
-        return self.kind == "root"
+        return self.kind in ("root", "vroot")
 
     def facts(self) -> list:
         if self.kind == "exp":
@@ -81,15 +81,30 @@ class AbstractedTerm:
             s, c = self.symbols
             return [sympy.Eq(s ** 2 + c ** 2, 1, evaluate=False)]
         (r,) = self.symbols
+        if self.kind == "vroot":           # r = q^(-1/n)
+            return [sympy.Eq(sympy.expand(r ** self.index * self.argument), 1, evaluate=False),
+                    sympy.Gt(r, 0, evaluate=False)]
         return [sympy.Eq(r ** self.index, self.argument, evaluate=False),
                 sympy.Gt(r, 0, evaluate=False) if self.argument.is_number
                 else sympy.Ge(r, 0, evaluate=False)]
+
+    def power(self, k: int) -> sympy.Expr:
+        """``q^(k/n)`` as a polynomial in ``q`` and ``rho = q^(-1/n)`` (kind ``vroot``):
+        ``rho^-k`` for ``k <= 0``, else ``q^a * (q*rho^(n-1))^b`` for ``k = a*n + b``."""
+        (rho,), q, n = self.symbols, self.argument, self.index
+        if k <= 0:
+            return rho ** -k
+        a, b = divmod(k, n)
+        return q ** a * (q * rho ** (n - 1)) ** b     # kept a product: quotient reads it
 
     def derivatives(self, du) -> dict:
         """symbol -> its right-hand side, ``du`` the Lie derivative of the argument."""
         if self.kind == "exp":
             (z,) = self.symbols
             return {z: sympy.expand(z * du)}
+        if self.kind == "vroot":           # (q^(-1/n))' = -(1/n) q^(-1/n - 1) q'
+            (r,) = self.symbols
+            return {r: sympy.expand(-r ** (self.index + 1) * du / self.index)}
         s, c = self.symbols
         return {s: sympy.expand(c * du), c: sympy.expand(-s * du)}
 
@@ -99,6 +114,8 @@ class AbstractedTerm:
             return f"{self.symbols[0].name} = exp({u})"
         if self.kind == "trig":
             return f"{self.symbols[0].name} = sin({u}), {self.symbols[1].name} = cos({u})"
+        if self.kind == "vroot":
+            return f"{self.symbols[0].name} = ({u})^(-1/{self.index})"
         return f"{self.symbols[0].name} = ({u})^(1/{self.index})"
 
 
@@ -109,8 +126,9 @@ class PolynomialAbstraction:
 
     FUNCTIONS = frozenset({"exp", "sin", "cos", "sqrt"})
 
-    def __init__(self, table):
+    def __init__(self, table, changing=frozenset()):
         self.table = table
+        self.changing = frozenset(changing)   # the dL names the program changes
         self.terms: dict = {}        # (kind, argument, index) -> AbstractedTerm
         self.frozen = False          # after finish: no new subterm (its facts would be missing)
         self.shown: dict = {}        # abstraction symbol -> its subterm as text
@@ -124,7 +142,8 @@ class PolynomialAbstraction:
             raise NotAbstracted(f"{name} with {len(args)} arguments")
         u = self.argument(name, args[0])
         if name == "sqrt":
-            return self.root(u, 2)
+            base, k = self.root(u, 2)
+            return base ** k
         if u == 0:
             return sympy.Integer(0 if name == "sin" else 1)
         if name == "exp":
@@ -132,9 +151,10 @@ class PolynomialAbstraction:
         s, c = self.term("trig", u, ("sin", "cos")).symbols
         return s if name == "sin" else c
 
-    def root(self, base, n: int) -> sympy.Expr:
-        """``base^(1/n)``: a rational number when it is one, else a parameter (see the
-        module)."""
+    def root(self, base, n: int, p: int = 1) -> tuple:
+        """``base^(p/n)`` as ``(b, k)`` with ``b^k`` its value: ``b`` a rational number when
+        the root is one, else a parameter ``r = base^(1/n)``; of a term the program changes,
+        ``(AbstractedTerm.power(p), 1)`` over ``rho = base^(-1/n)`` (see the module)."""
         q = self.argument(f"the fractional power ^(1/{n})", base)
         if q.is_number:
             if q < 0:
@@ -142,8 +162,33 @@ class PolynomialAbstraction:
             num, exact_num = sympy.integer_nthroot(int(q.p), n)
             den, exact_den = sympy.integer_nthroot(int(q.q), n)
             if exact_num and exact_den:
-                return sympy.Rational(num, den)
-        return self.term("root", q, ("root",), n).symbols[0]
+                return sympy.Rational(num, den), p
+        names = {n_ for n_ in self.changing if n_ in self.table}
+        if q.free_symbols & {self.table[n_] for n_ in names}:
+            return self.term("vroot", q, ("invroot",), n).power(p), 1
+        return self.term("root", q, ("root",), n).symbols[0], p
+
+    def quotient(self, a, b):
+        """``a / b`` without a division when ``b`` is a number times powers of radicands
+        ``q`` and their ``rho = q^(-1/n)`` (``1/q = rho^n``, ``1/rho = q*rho^(n-1)``: exact
+        where ``q > 0``, which the premises show along every run), else None."""
+        coeff, rest = b.as_coeff_Mul()
+        if coeff == 0:
+            return None
+        powers = dict(rest.as_powers_dict())
+        factor, used = sympy.Integer(1), False
+        for t in self.terms.values():
+            if t.kind != "vroot":
+                continue
+            j, e = powers.pop(t.argument, 0), powers.pop(t.symbols[0], 0)
+            if not all(sympy.Integer(k) == k and k >= 0 for k in (j, e)):
+                return None
+            if j or e:        # 1/(q^j rho^e) = q^(-j) q^(e/n)
+                factor *= t.power(int(e) - t.index * int(j))
+                used = True
+        if not used or any(base != 1 for base in powers):
+            return None
+        return sympy.expand(a * factor / coeff)
 
     # -- the subterms ----------------------------------------------------------------------
     def argument(self, what: str, u) -> sympy.Expr:
@@ -178,7 +223,9 @@ class PolynomialAbstraction:
             spec = f"{name}_{n}"
         self.table.taken.add(spec)
         sym = sympy.Symbol(spec, real=True)
-        shown = f"({u})^(1/{index})" if name == "root" else f"{name}({u})"
+        u = to_infix(u)
+        shown = {"root": f"({u})^(1/{index})", "invroot": f"({u})^(-1/{index})"}.get(
+            name, f"{name}({u})")
         self.table[shown] = sym
         self.shown[sym] = shown
         return sym
@@ -188,37 +235,61 @@ class PolynomialAbstraction:
     def exact(self) -> bool:
         return all(t.exact for t in self.terms.values())
 
-    def finish(self, modes: tuple, state: list, pre_parts: list, divided=()) -> tuple:
+    def finish(self, modes: tuple, state: list, pre_parts: list, divided=(),
+               loop: bool = True) -> tuple:
         """The modes with the abstraction's state variables (appended to ``state``) and their
         facts in every domain -> (modes, the facts for the precondition, the premises, a
         note); no new subterm after it.  ``divided``: the conjuncts that divided by a term as
-        written (never a hypothesis of a premise, as in reciprocals.py)."""
+        written (never a hypothesis of a premise, as in reciprocals.py); not ``loop`` (one
+        ODE): a state outside the domain has no run, the premises may assume it."""
         self.frozen = True
         original = set(state)
-        facts, state_facts, premises = [], self.state_facts, []
-        moving = []
+        hypotheses = [h for h in pre_parts if h not in divided]
+        facts, premises, moving = [], [], []
         for t in self.terms.values():
             changed = t.argument.free_symbols & original
             if t.kind == "root" and changed:
-                raise NotAbstracted(f"fractional power ({to_infix(t.argument)})^(1/{t.index}) "
-                                  f"of a term the ODE changes ({sorted(s.name for s in changed)[0]}')")
+                raise NotAbstracted(
+                    f"fractional power ({to_infix(t.argument)})^(1/{t.index}) of a term the "
+                    f"ODE changes ({sorted(s.name for s in changed)[0]}')")
             facts += t.facts()
             if changed:
                 moving.append(t)
                 state += [s for s in t.symbols if s not in state]
-                state_facts += t.facts()
+                self.state_facts += t.facts()
             if t.kind == "root" and not t.argument.is_number:
-                premises.append(self.premise(t, [h for h in pre_parts if h not in divided]))
+                premises.append(self.premise(t, hypotheses, sympy.Ge, "init"))
+            if t.kind == "vroot":
+                premises += self.positive_radicand(t, modes, hypotheses, original, loop)
         out = []
         for m in modes:
             fld = dict(m.field)
             for t in moving:
-                du = lie_derivative(t.argument, {x: m.field.get(x, sympy.Integer(0))
-                                                 for x in original})
-                fld.update(t.derivatives(du))
-            domain = m.domain if not state_facts else sympy.And(m.domain, *state_facts)
+                fld.update(t.derivatives(self.derivative(t, m, original)))
+            domain = sympy.And(m.domain, *self.state_facts)
             out.append(dataclasses.replace(m, field=fld, domain=domain))
         return tuple(out), facts, tuple(premises), self.note()
+
+    @staticmethod
+    def derivative(t: AbstractedTerm, mode, original: set):
+        """The Lie derivative of ``t``'s argument in ``mode``."""
+        return lie_derivative(t.argument, {x: mode.field.get(x, sympy.Integer(0))
+                                           for x in original})
+
+    def positive_radicand(self, t: AbstractedTerm, modes: tuple, hypotheses: list,
+                          original: set, loop: bool) -> list:
+        """The premises of ``rho = q^(-1/n)``: ``q > 0`` in the precondition and in the
+        domain of every mode that changes ``q`` (with the precondition's parameter facts):
+        every state of a run is one of these, so ``rho`` is defined, and differentiable,
+        along every run (one ODE: the precondition with the domain, outside which no run
+        starts)."""
+        start = hypotheses if loop else hypotheses + list(_conjuncts(modes[0].domain))
+        out = [self.premise(t, start, sympy.Gt, "init")]
+        constant = [h for h in hypotheses if h.free_symbols and not h.free_symbols & original]
+        for m in modes:
+            if self.derivative(t, m, original) != 0:
+                out.append(self.premise(t, constant + _conjuncts(m.domain), sympy.Gt, m.name))
+        return out
 
     def with_facts(self, candidates: list) -> list:
         """A loop's candidates, each with the facts of the state variables: they hold at the
@@ -229,13 +300,16 @@ class PolynomialAbstraction:
         return [dataclasses.replace(c, parts=tuple(dict.fromkeys(c.parts + tuple(
             self.state_facts)))) for c in candidates]
 
-    def premise(self, t: AbstractedTerm, pre_parts: list) -> tuple:
-        """(name, ``H -> q >= 0``, description) for the root ``t``."""
-        H = sympy.And(*[h for h in pre_parts if not has_division(h)
+    def premise(self, t: AbstractedTerm, hypotheses: list, rel, where: str) -> tuple:
+        """(name, ``H -> q >= 0`` or ``q > 0``, description) for the root ``t``, ``H`` the
+        ``hypotheses`` that divide by nothing and mention no abstraction symbol."""
+        H = sympy.And(*[h for h in hypotheses if not has_division(h)
                         and not h.free_symbols & set(self.shown)])
         r = t.symbols[0]
-        return (f"root/{r.name}", sympy.Implies(H, sympy.Ge(t.argument, 0), evaluate=False),
-                f"the precondition shows {to_infix(t.argument)} >= 0 (the radicand of {r.name})")
+        shown = "the precondition" if where == "init" else f"the domain of {where}"
+        goal = rel(t.argument, 0)
+        return (f"root/{r.name}/{where}", sympy.Implies(H, goal, evaluate=False),
+                f"{shown} shows {to_infix(goal)} (the radicand of {r.name})")
 
     def note(self) -> str:
         texts = "; ".join(t.text() for t in self.terms.values())
@@ -250,6 +324,12 @@ class PolynomialAbstraction:
         lossy = [f"{t.text()} (only {', '.join(to_infix(f) for f in t.facts())} kept)"
                  for t in self.terms.values() if not t.exact]
         return f"the polynomial abstraction {'; '.join(lossy)}" if lossy else ""
+
+
+def _conjuncts(f) -> list:
+    if f is sympy.true:
+        return []
+    return list(f.args) if isinstance(f, sympy.And) else [f]
 
 
 def abstracted_outcome(outcome, abstraction: str, over_approximates: str):

@@ -701,8 +701,9 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
     blocks = _definition_blocks(entry, shared)
     progs = _program_definitions(blocks)
     tr = _Translator(_symbol_table(entry, blocks), defs)
-    tr.abstraction = PolynomialAbstraction(tr.table)
-    _definitions_read_no_changed_variable(defs, _ast_bound(entry.problem, set(), progs))
+    bound = _ast_bound(entry.problem, set(), progs)
+    tr.abstraction = PolynomialAbstraction(tr.table, bound)
+    _definitions_read_no_changed_variable(defs, bound)
     interpreted = _interpreted_names(blocks)
 
     pres, prog, post_ast = _split_problem(entry.problem)
@@ -731,7 +732,7 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
     abstracted = ()
     if tr.abstraction.terms:
         modes, facts, abstracted, note = tr.abstraction.finish(modes, state, pre_parts,
-                                                                 tr.divided)
+                                                                 tr.divided, loop)
         pre_parts += facts
         notes.append(note)
     pre = lattice(sympy.And, tuple(pre_parts))

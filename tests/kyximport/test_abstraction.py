@@ -40,6 +40,12 @@ TRUE = [
     entry("the square root of a constant", "x = 0 -> [{x' = 3^(1/2) - 1}] x >= 0"),
     entry("the square root of a parameter", "a >= 1 & x = 0 -> [{x' = a^(1/2) - 1}] x >= 0",
           "Real x, a;"),
+    # Kepler (lfcps-tutorial-KeplerProblem.kyx): rho = (x^2+y^2)^(-1/2), rho' = -rho^3 (x v + y w)
+    entry("the energy of the Kepler problem",
+          "(v^2+w^2)/2-1/(x^2+y^2)^(1/2) = E -> [{x'=v, v'=-x/(x^2+y^2)^(3/2), y'=w, "
+          "w'=-y/(x^2+y^2)^(3/2) & (x!=0|y!=0)}] (v^2+w^2)/2-1/(x^2+y^2)^(1/2) = E",
+          "Real x, y, v, w, E;"),
+    entry("the root of a positive changing term", "x = 1 -> [{x' = 1 & x > 0}] x^(1/2) >= 0"),
 ]
 
 # false, and the abstraction says so too (its zero run refutes it): never "false" when the
@@ -50,6 +56,9 @@ FALSE_LOSSY = entry("false: exp(x) grows past 2", "x = 0 -> [{x' = 1}] exp(x) <=
 TRUE_BUT_LOST = entry("true: exp(0) = 1, a value the abstraction loses",
                       "x = 0 -> [{x' = 0}] exp(x) = 1", definitions=EXP)
 FALSE_EXACT = entry("false: x = 2 passes sqrt(2)", "x = 2 -> [{x' = 1}] x <= 2^(1/2)")
+FALSE_EXACT_CHANGING = entry("false: sqrt(9) > 2 at once",
+                             "x = 9 -> [{x' = 1 & x > 0}] x^(1/2) <= 2")
+RADICAND_ZERO = entry("not proved: the radicand reaches 0", "x = 1 -> [{x' = -1}] x^(1/2) >= 0")
 NO_PREMISE = entry("not proved: the radicand may be negative",
                    "x = 0 -> [{x' = sqrt(a)}] x >= 0", "Real x, a;",
                    "Definitions import kyx.math.sqrt; End.")
@@ -68,8 +77,8 @@ UNSUPPORTED = [
     (entry("exp of abs", "x = 1 -> [{x' = 1}] exp(abs(x)) >= 1",
            definitions="Definitions import kyx.math.exp; import kyx.math.abs; End."),
      "exp of the non-polynomial term"),
-    (entry("root of a changing term", "x = 1 -> [{x' = 1}] x^(1/2) >= 0"),
-     r"fractional power \(x\)\^\(1/2\) of a term the ODE changes"),
+    (entry("root of a rational term", "x = 1 -> [{x' = 1}] (1/x)^(1/2) >= 0"),
+     r"fractional power \^\(1/2\) of the non-polynomial term"),
     (entry("root of a negative number", "x = 1 -> [{x' = (-2)^(1/3)}] x >= 0"),
      "negative number"),
 ]
@@ -110,6 +119,19 @@ def test_roots_are_exact_parameters_with_a_premise():
     assert four.modes[0].field[four.state[0]] == 2 and not four.abstraction
 
 
+def test_a_root_of_a_changing_term_is_its_reciprocal_root_in_the_state():
+    kepler = convert_archive(TRUE[6], "k.kyx")[0]
+    assert isinstance(kepler, Imported) and not kepler.over_approximates
+    x, y, v, w = (next(s for s in kepler.state if s.name == n) for n in "xyvw")
+    (rho,) = [s for s in kepler.state if s.name.startswith("invroot")]
+    field = kepler.modes[0].field
+    assert field[v] == -x * rho ** 3                # -x/(x^2+y^2)^(3/2), no division
+    assert sympy.expand(field[rho] + rho ** 3 * (x * v + y * w)) == 0
+    assert sympy.Eq(sympy.expand(rho ** 2 * (x ** 2 + y ** 2)), 1) in kepler.pre.args
+    names = [name for name, _, _ in kepler.premises]
+    assert names == [f"root/{rho.name}/init", f"root/{rho.name}/flow"]
+
+
 @pytest.mark.parametrize("text, reason", UNSUPPORTED)
 def test_outside_the_abstraction_is_unsupported_with_the_construct(text, reason):
     (item,) = convert_archive(text, "u.kyx")
@@ -118,7 +140,8 @@ def test_outside_the_abstraction_is_unsupported_with_the_construct(text, reason)
 
 
 def test_true_entries_proved_false_ones_never_false_when_over_approximated():
-    text = "\n".join(TRUE + [FALSE_LOSSY, TRUE_BUT_LOST, FALSE_EXACT, NO_PREMISE, POLYNOMIAL])
+    text = "\n".join(TRUE + [FALSE_LOSSY, TRUE_BUT_LOST, FALSE_EXACT, NO_PREMISE, POLYNOMIAL,
+                             FALSE_EXACT_CHANGING, RADICAND_ZERO])
     out, interrupted = check_imported(convert_archive(text, "a.kyx"), jobs=1, timeout=5)
     assert not interrupted
     v = {o.entry: o for o in out}
@@ -131,6 +154,10 @@ def test_true_entries_proved_false_ones_never_false_when_over_approximated():
         assert "the abstraction is false, not shown for the entry" in v[name].reason
     exact = v["false: x = 2 passes sqrt(2)"]
     assert exact.verdict == "false" and exact.counterexample["x"] == "2"
+    exact = v["false: sqrt(9) > 2 at once"]
+    assert exact.verdict == "false" and exact.counterexample["x"] == "9"
+    zero = v["not proved: the radicand reaches 0"]
+    assert zero.verdict == "not_proved" and "the domain of flow shows x > 0" in zero.reason
     premise = v["not proved: the radicand may be negative"]
     assert premise.verdict == "not_proved" and "a >= 0" in premise.reason
     assert sympy.Rational(premise.counterexample["a"]) < 0
