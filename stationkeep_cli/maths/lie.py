@@ -80,11 +80,28 @@ def unevaluated_lattice(cls, args):
 
 def atoms_nnf(formula):
     """Negation normal form with every comparison written ``p ~ 0`` (p expanded) and no
-    implications/equivalences.  ``!`` is pushed onto comparisons and flips them."""
-    from sympy.logic.boolalg import to_nnf
+    implications/equivalences.  ``!`` is pushed onto comparisons and flips them.
 
-    f = to_nnf(formula, simplify=False)
-    return _normalise(f)
+    Kept per process (a pure function of the formula; the reachability build normalises the
+    same staging sets, targets and domains again and again)."""
+    try:
+        out = _NNF.get(formula)
+    except TypeError:                  # not hashable: not kept
+        return _normalise(_to_nnf(formula))
+    if out is None:
+        out = _normalise(_to_nnf(formula))
+        if len(_NNF) >= DERIVED_MAX:
+            _NNF.clear()
+        _NNF[formula] = out
+    return out
+
+
+_NNF: dict = {}            # formula -> atoms_nnf(formula), in this process
+
+
+def _to_nnf(formula):
+    from sympy.logic.boolalg import to_nnf
+    return to_nnf(formula, simplify=False)
 
 
 _FLIP = {"<": sympy.Ge, "<=": sympy.Gt, ">": sympy.Le, ">=": sympy.Lt, "==": sympy.Ne, "!=": sympy.Eq}

@@ -62,9 +62,11 @@ class LieChainTooLong(RuntimeError):
     """The ideal chain did not stabilise within the cap (never a verdict)."""
 
 
-def _rel(op: str, lhs: sympy.Expr) -> Boolean:
-    """``lhs op 0``, decided at once when lhs is a rational number."""
-    lhs = sympy.expand(lhs)
+def _rel(op: str, lhs: sympy.Expr, expanded: bool = False) -> Boolean:
+    """``lhs op 0``, decided at once when lhs is a rational number (``expanded``: lhs is
+    expanded already, e.g. a polynomial ring element's expression)."""
+    if not expanded:
+        lhs = sympy.expand(lhs)
     if lhs.is_Rational:
         holds = {"==": lhs == 0, "!=": lhs != 0, ">": lhs > 0, ">=": lhs >= 0, "<": lhs < 0,
                  "<=": lhs <= 0}[op]
@@ -93,6 +95,9 @@ class _ChainCore:
         self.chains: dict = {}
         self.bases: dict = {}
         self.signs: dict = {}          # (sign of the flow, kind, p) -> formula (memo)
+        self.reversed_chains: dict = {}   # p -> the chain of p under -f (memo)
+        self.rels: dict = {}           # (op, q) -> _rel(op, q) (memo)
+        self.elements: dict = {}       # a chain's expression -> its element of QQ[gens]
         self.ring = None               # the low-level ring QQ[gens], when it applies
         if self.gens and all(_rational(P) for P in (*self.field.values(), *self.ideal_polys)):
             self.ring = PolyRing(self.gens, QQ, grevlex)
@@ -120,7 +125,7 @@ class _ChainCore:
         if p in self.chains:
             return self.chains[p]
         if -p in self.chains:
-            return tuple(sympy.expand(-q) for q in self.chains[-p])
+            return tuple(self.negated(q) for q in self.chains[-p])
         first = sympy.Poly(p, *self.gens)
         if self.ring is not None and self.rational_field and _rational(first):
             self.chains[p] = self._ring_chain(first, p)
@@ -177,7 +182,33 @@ class _ChainCore:
                 break
             out.append(nxt)
             self._check_length(out, p)
-        return tuple(e.as_expr() for e in out)
+        exprs = tuple(e.as_expr() for e in out)
+        self.elements.update(zip(exprs, out))
+        return exprs
+
+    def rel(self, op: str, q: sympy.Expr) -> Boolean:
+        """``_rel(op, q)``, kept per (op, q): the sign conditions of a chain repeat its
+        members' equations."""
+        if (op, q) not in self.rels:
+            self.rels[(op, q)] = _rel(op, q, expanded=q in self.elements)
+        return self.rels[(op, q)]
+
+    def negated(self, q: sympy.Expr) -> sympy.Expr:
+        """``sympy.expand(-q)``; for a chain's member, the same expression from its ring element
+        (an expanded polynomial has one expression: the terms' canonical sum)."""
+        e = self.elements.get(q)
+        if e is None:
+            return sympy.expand(-q)
+        out = (-e).as_expr()
+        self.elements.setdefault(out, -e)
+        return out
+
+    def reversed_chain(self, p: sympy.Expr) -> tuple:
+        """The chain of p under -f: the derivatives of odd order change sign (kept per p)."""
+        if p not in self.reversed_chains:
+            self.reversed_chains[p] = tuple(q if k % 2 == 0 else self.negated(q)
+                                            for k, q in enumerate(self.chain(p)))
+        return self.reversed_chains[p]
 
 
 def _rational(P: sympy.Poly) -> bool:
@@ -203,10 +234,9 @@ class Flow:
 
     def chain(self, p: sympy.Expr) -> tuple:
         """(p, p', ..., p^(N-1)) with N the ideal-chain bound (modulo the invariant ideal)."""
-        c = self._core.chain(p)
         if self._sign == 1:
-            return c
-        return tuple(q if k % 2 == 0 else sympy.expand(-q) for k, q in enumerate(c))
+            return self._core.chain(p)
+        return self._core.reversed_chain(p)
 
     def reversed(self) -> "Flow":
         """The backward flow x' = -f (same ideal: J invariant under f is invariant under -f)."""
@@ -218,9 +248,10 @@ class Flow:
         key = (self._sign, ">", p)
         if key not in self._core.signs:
             c = self.chain(p)
+            zero = [self._core.rel("==", q) for q in c]
             cases = []
             for k in range(len(c)):
-                cases.append(sympy.And(*[_rel("==", c[j]) for j in range(k)], _rel(">", c[k])))
+                cases.append(sympy.And(*zero[:k], self._core.rel(">", c[k])))
             self._core.signs[key] = sympy.Or(*cases)
         return self._core.signs[key]
 
@@ -228,7 +259,7 @@ class Flow:
         """p(x(t)) = 0 near 0+: every derivative up to the chain bound vanishes."""
         key = (self._sign, "==", p)
         if key not in self._core.signs:
-            self._core.signs[key] = sympy.And(*[_rel("==", q) for q in self.chain(p)])
+            self._core.signs[key] = sympy.And(*[self._core.rel("==", q) for q in self.chain(p)])
         return self._core.signs[key]
 
     def inward(self, formula: Boolean, known=frozenset()) -> Boolean:

@@ -58,6 +58,7 @@ class AngleTranslator:
         self.fresh: dict = {}          # value -> (symbol, facts, value)
         self._constants: dict = {}     # value -> term (memo)
         self._translated: dict = {}    # formula -> its translation (memo)
+        self._circle = None            # circle(), once built
         abstracts = {v.abstracts: v.symbol for v in model.variables if v.abstracts is not None}
         for v in model.variables:
             if v.range is None:
@@ -90,12 +91,19 @@ class AngleTranslator:
         for const in self.model.constants.values():
             if const.is_rational:
                 continue
-            try:
-                from sympy.polys.numberfields.subfield import to_number_field
-                an = to_number_field(value, const.value)
-            except Exception:  # noqa: BLE001 - IsomorphismFailed, NotImplementedError
-                continue
-            coeffs = an.coeffs()          # highest power first, in the generator const.value
+            ratio = value / const.value
+            if ratio.is_Rational and ratio != 0:
+                # value = r*alpha: to_number_field's answer (the coordinates of value in the
+                # basis 1, alpha, ... of Q(alpha), alpha irrational, are unique) without its
+                # primitive-element search (~10 ms a constant)
+                coeffs = [ratio, 0]
+            else:
+                try:
+                    from sympy.polys.numberfields.subfield import to_number_field
+                    an = to_number_field(value, const.value)
+                except Exception:  # noqa: BLE001 - IsomorphismFailed, NotImplementedError
+                    continue
+                coeffs = an.coeffs()      # highest power first, in the generator const.value
             n = len(coeffs) - 1
             expr = sum((sympy.Rational(c) * const.symbol ** (n - i) for i, c in enumerate(coeffs)),
                        sympy.Integer(0))
@@ -172,8 +180,10 @@ class AngleTranslator:
 
     def circle(self) -> Boolean:
         """g^2 + h^2 = 1 for every angle: implied by the link, conjoined where we translate."""
-        return sympy.And(*[sympy.Eq(a.cos ** 2 + a.sin ** 2, 1, evaluate=False)
-                           for a in self.angles.values()])
+        if self._circle is None:
+            self._circle = sympy.And(*[sympy.Eq(a.cos ** 2 + a.sin ** 2, 1, evaluate=False)
+                                       for a in self.angles.values()])
+        return self._circle
 
     def cut(self, angle: Angle) -> Boolean:
         """The state on the circle where phi would wrap around: (cos lo, sin lo)."""

@@ -157,11 +157,15 @@ class _Search:
         self._gb: dict = {}
         self._nf: dict = {}               # (variable order, expression) -> normal form
         self._lie: dict = {}              # polynomial -> its Lie derivative
+        self._values: dict = {}           # coefficient -> its value (value, kept)
         self._consts = self.consts()
 
     # -- exact helpers -----------------------------------------------------------------------
     def value(self, c):
-        return sympy.expand(sympy.sympify(c, strict=True).xreplace(self.values))
+        """c with the constants' exact values, expanded (kept per c)."""
+        if c not in self._values:
+            self._values[c] = sympy.expand(sympy.sympify(c, strict=True).xreplace(self.values))
+        return self._values[c]
 
     def positive(self, c) -> bool:
         v = self.value(c)
@@ -241,10 +245,10 @@ class _Search:
         if q not in self._polys:
             self._polys[q] = sympy.Poly(sympy.expand(q), *self.state).terms()
         a, L = None, sympy.Integer(0)
+        square = tuple(2 if v == x else 0 for v in self.state)     # the monomial x^2
         for monom, coeff in self._polys[q]:
-            m = sympy.Mul(*[v ** k for v, k in zip(self.state, monom)])
             vs = {v for v, k in zip(self.state, monom) if k}
-            if m == x ** 2:
+            if monom == square:
                 if not self.positive(coeff):
                     return None
                 a = coeff
@@ -253,7 +257,7 @@ class _Search:
             elif vs & U:
                 return None
             else:
-                L += coeff * m
+                L += coeff * sympy.Mul(*[v ** k for v, k in zip(self.state, monom)])
         return None if a is None else (a, sympy.expand(L))
 
     def by_equation(self, x) -> bool:

@@ -421,6 +421,7 @@ class ReachabilityBuilder:
         self.out: list[Obligation] = []
         self.uses_angles = any(self.T.mentions(f) for f in self._all_formulas())
         self.flows: dict = {}
+        self.hyps: dict = {}               # parts -> hyp(*parts)
         self.darboux: dict = {}
         self.children: dict = {}      # mode name -> the child running its Darboux search
         self.pending: list = []       # modes whose Darboux search is still to start
@@ -449,8 +450,10 @@ class ReachabilityBuilder:
     def hyp(self, *parts) -> Boolean:
         """An antecedent: the parts, and the unit circle when angles are translated (the link
         g = cos(phi), h = sin(phi) implies it)."""
-        extra = (self.T.circle(),) if self.uses_angles else ()
-        return sympy.And(*parts, *extra)
+        if parts not in self.hyps:     # the same antecedents again and again: built once
+            extra = (self.T.circle(),) if self.uses_angles else ()
+            self.hyps[parts] = sympy.And(*parts, *extra)
+        return self.hyps[parts]
 
     def ob(self, id_, formula, description, *, lemma=None, premise=None, mode=None, line=None,
            kind="implication", notes=(), assumptions=()):
@@ -943,6 +946,8 @@ def _polys(*formulas):
 def _unsat(f, context) -> bool:
     """z3 says f & context is unsatisfiable (used to choose which obligations to emit; the
     emitted obligations are then proved like any other)."""
+    if sympy.And(context, f) is sympy.false:     # false already (an atom and its negation)
+        return True
     from ..backends.queries import unsat
     return unsat(f, context, 5.0)
 

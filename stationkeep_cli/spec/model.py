@@ -12,6 +12,7 @@ line marks, and build the dataclasses defined here; split, every reader would im
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field, replace
 from typing import Mapping
 
@@ -214,8 +215,9 @@ class HybridModel:
         """The state symbols, in declared order."""
         return tuple(v.symbol for v in self.variables)
 
-    @property
+    @functools.cached_property
     def constant_facts(self) -> Boolean:
+        """The constants' facts (built once: the builders ask for them for every obligation)."""
         return sympy.And(*[c.facts for c in self.constants.values()])
 
     @property
