@@ -43,6 +43,7 @@ class Task:
     label: str = ""
     memo_key: Any = field(default=None, compare=False, repr=False)   # see _known_key
     by_form: Any = field(default=False, compare=False, repr=False)   # see _answer_known
+    known_seen: int = field(default=-1, compare=False, repr=False)   # see _answer_known
 
 
 @dataclass
@@ -357,14 +358,17 @@ def _answer_known(plans: _Plans, known: dict) -> None:
     """Queued obligations whose formula a worker already proved or refuted (for another
     entry, or another candidate) get that answer at once, without a worker; so do those true
     by their form alone (``tasks.exactly_true``: most of a box-fragment plan's premises, which
-    cost a round trip to a worker each)."""
+    cost a round trip to a worker each).  ``known`` only grows: a task looked up when it
+    held as many answers as now is not looked up again (the queue is scanned on every turn
+    of the runner's loop)."""
     from .tasks import exactly_true
     while True:
         hits = []
         for q in plans.queue:
             t = q[2]
-            if t.fn != DECIDE_FN:
+            if t.fn != DECIDE_FN or t.known_seen == len(known):
                 continue
+            t.known_seen = len(known)
             r = known.get(_known_key(t))
             if r is not None:
                 hits.append((q, replace(r, obligation_id=t.args[0].id, seconds=0.0,

@@ -44,3 +44,20 @@ def test_a_formula_true_by_its_form_is_answered_without_a_worker():
     assert out["a"][0].verdict is Verdict.PROVED and out["a"][0].backend == "exact"
     assert out["b"][0].verdict is Verdict.REFUTED                 # false: decided by z3
     assert dict(seen)["a"] == 0.0
+
+
+def test_a_queued_obligation_is_looked_up_again_only_when_new_answers_came():
+    from stationkeep_cli.backends.base import Result
+    from stationkeep_cli.kyximport.runner import _Plans, _answer_known, _known_key
+    f, g = sympy.Gt(x, 0), sympy.Gt(x, 1)
+    book = _Plans({"a": _plan("a", f), "b": _plan("b", g)}, None, None, None)
+    book.start()
+    known: dict = {}
+    _answer_known(book, known)
+    assert len(book.queue) == 2 and all(q[2].known_seen == 0 for q in book.queue)
+    tg = [q[2] for q in book.queue if q[0] == "b"][0]
+    known[_known_key(tg)] = Result("old", "z3", Verdict.REFUTED, {"x": sympy.Integer(0)}, "r")
+    _answer_known(book, known)
+    assert [q[0] for q in book.queue] == ["a"] and book.queue[0][2].known_seen == 1
+    assert book.outcomes["b"][0].verdict is Verdict.REFUTED
+    assert book.outcomes["b"][0].obligation_id == "b" and book.outcomes["b"][0].cached
