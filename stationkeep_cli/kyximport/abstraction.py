@@ -7,15 +7,28 @@ abstraction by differential ghosts (Platzer, "Logical Foundations of Cyber-Physi
 2018, ch. 12; Sogokon, Mitsch, Tan, Cordwell & Platzer, "Pegasus: sound continuous invariant
 generation", FMSD 2021, its preprocessing; Liu, Zhan & Zhao, EMSOFT 2011):
 
-* ``exp(u)`` (``u`` a polynomial in the entry's symbols): ``z`` with ``z' = z * u'`` (``u'`` the
-  Lie derivative of ``u`` in each mode) and the fact ``z > 0``;
+* ``exp(u)`` (``u`` a polynomial in the entry's symbols, divided at most by a polynomial the
+  program does not change: the reciprocals of convert.py take that): ``z`` with
+  ``z' = z * u'`` (``u'`` the Lie derivative of ``u`` in each mode) and the fact ``z > 0``;
 * ``sin(u)``, ``cos(u)``: ``s``, ``c`` with ``s' = c * u'``, ``c' = -s * u'`` and the fact
   ``s^2 + c^2 = 1``;
-* ``sqrt(q)``, ``q^(p/n)`` of a term ``q`` that no ODE changes: a parameter ``r`` (``r^p`` for
-  ``q^(p/n)``) with the facts ``r^n = q``, ``r >= 0``, and the PREMISE ``H -> q >= 0`` (``H``
+* where the precondition pins ``u`` to 0 (its conjuncts ``x = c``: ``t = 0`` in
+  ``exp(-t/tau)``), the initial values ``z = 1``, ``s = 0``, ``c = 1`` join it (exact);
+* ``sqrt(q)``, ``q^(p/n)`` of a term ``q`` that no ODE changes (a quotient ``a/d`` of such
+  polynomials too): a parameter ``r`` (``r^p`` for ``q^(p/n)``) with the facts ``r^n = q``,
+  ``r >= 0``, and the PREMISE ``H -> q >= 0`` (``d != 0 & a*d >= 0``) (``H``
   the conjuncts of the precondition that mention no abstraction symbol and divide by nothing),
   decided before any candidate like reciprocals.py's; a rational root of a number is that
-  number (``4^(1/2)`` is 2).
+  number (``4^(1/2)`` is 2);
+* ``q^(p/n)`` of a polynomial ``q`` that the program changes: a state variable
+  ``rho = q^(-1/n)`` with ``rho' = -(1/n) * rho^(n+1) * q'`` (polynomial), the facts
+  ``rho^n * q = 1``, ``rho > 0``, and ``q^(p/n)`` written over ``q`` and ``rho``
+  (:meth:`AbstractedTerm.power`); a division by ``q^j * rho^e`` is multiplied out the same way
+  (:meth:`PolynomialAbstraction.quotient`: ``1/q = rho^n``).  PREMISES: ``q > 0`` at the start
+  (the precondition, with the domain for one ODE: no run starts outside it) and in the domain
+  of every mode that changes ``q`` (with the precondition's parameter facts); every state of
+  a run is one of these, so ``rho`` is defined and differentiable along every run (the
+  Kepler problem: ``1/(x^2+y^2)^(1/2)`` is ``rho``, ``x/(x^2+y^2)^(3/2)`` is ``x*rho^3``).
 
 When ``u`` is a term no ODE changes, ``z``, ``s``, ``c`` are parameters (their facts constant).
 The facts join the precondition, and those of state variables also every mode's domain.
@@ -35,9 +48,11 @@ Refutations.  The converse fails where facts are lost: ``exp(u)``'s value at a s
 algebraic, and ``z > 0`` admits states where ``z != exp(u)``.  Such an abstraction
 OVER-APPROXIMATES (``Imported.over_approximates``): a counterexample of it is not one of the
 entry, and check-kyx reports "not proved" (:func:`abstracted_plan`), never "false".  Roots are
-EXACT: ``r^n = q & r >= 0`` with ``q >= 0`` has the one solution ``r = q^(1/n)``, so every state
-of the abstraction's precondition is an original state extended, and a counterexample of an
-entry whose only abstractions are roots is a real one.
+EXACT: ``r^n = q & r >= 0`` with ``q >= 0`` has the one solution ``r = q^(1/n)``, and
+``rho^n * q = 1 & rho > 0`` the one solution ``rho = q^(-1/n)`` (in every domain too, so a run
+of the abstraction is a run of the entry extended), so every state of the abstraction's
+precondition is an original state extended, and a counterexample of an entry whose only
+abstractions are roots is a real one (its premises, decided first, hold).
 """
 from __future__ import annotations
 
@@ -96,6 +111,17 @@ class AbstractedTerm:
             return rho ** -k
         a, b = divmod(k, n)
         return q ** a * (q * rho ** (n - 1)) ** b     # kept a product: quotient reads it
+
+    def at_zero(self, pins: dict) -> list:
+        """The values where the precondition pins the argument to 0 (``pins``: symbol ->
+        number, its conjuncts ``x = c``; ``t = 0`` in ``exp(-t/tau)``): ``z = 1``, or
+        ``s = 0``, ``c = 1`` -- exact facts of the initial states."""
+        if self.kind not in ("exp", "trig") or sympy.expand(self.argument.xreplace(pins)) != 0:
+            return []
+        if self.kind == "exp":
+            return [sympy.Eq(self.symbols[0], 1, evaluate=False)]
+        s, c = self.symbols
+        return [sympy.Eq(s, 0, evaluate=False), sympy.Eq(c, 1, evaluate=False)]
 
     def derivatives(self, du) -> dict:
         """symbol -> its right-hand side, ``du`` the Lie derivative of the argument."""
@@ -163,8 +189,8 @@ class PolynomialAbstraction:
             den, exact_den = sympy.integer_nthroot(int(q.q), n)
             if exact_num and exact_den:
                 return sympy.Rational(num, den), p
-        names = {n_ for n_ in self.changing if n_ in self.table}
-        if q.free_symbols & {self.table[n_] for n_ in names}:
+        if q.free_symbols & self.changing_symbols():
+            q = self.argument(f"the fractional power ^(1/{n})", q, divisions=False)
             return self.term("vroot", q, ("invroot",), n).power(p), 1
         return self.term("root", q, ("root",), n).symbols[0], p
 
@@ -191,17 +217,30 @@ class PolynomialAbstraction:
         return sympy.expand(a * factor / coeff)
 
     # -- the subterms ----------------------------------------------------------------------
-    def argument(self, what: str, u) -> sympy.Expr:
-        """``u`` as it must be: a polynomial in the entry's own symbols."""
+    def argument(self, what: str, u, divisions: bool = True) -> sympy.Expr:
+        """``u`` as it must be: a polynomial in the entry's own symbols, divided at most by a
+        polynomial that the program does not change (the reciprocals of convert.py take it;
+        none with ``divisions=False``)."""
         u = sympy.expand(u)
         shown = {s: sympy.Symbol(self.shown[s]) for s in u.free_symbols if s in self.shown}
         if shown:
             raise NotAbstracted(f"{what} of {u.xreplace(shown)}: nested transcendental "
                                 f"functions are not abstracted")
-        if has_division(u) or u.has(sympy.Abs, sympy.Min, sympy.Max, sympy.Piecewise) \
-                or not u.is_polynomial(*u.free_symbols):
+        if u.has(sympy.Abs, sympy.Min, sympy.Max, sympy.Piecewise):
+            raise NotAbstracted(f"{what} of the non-polynomial term {u}")
+        num, den = sympy.fraction(sympy.together(u))
+        if den.is_number and u.is_polynomial(*u.free_symbols):
+            return u
+        if not divisions or has_division(num) or has_division(den) \
+                or not num.is_polynomial(*num.free_symbols) \
+                or not den.is_polynomial(*den.free_symbols) \
+                or den.free_symbols & self.changing_symbols():
             raise NotAbstracted(f"{what} of the non-polynomial term {u}")
         return u
+
+    def changing_symbols(self) -> set:
+        """The symbols of the names the program changes (those made so far)."""
+        return {self.table[n] for n in self.changing if n in self.table}
 
     def term(self, kind: str, u, names: tuple, index: int = 1) -> AbstractedTerm:
         key = (kind, u, index)
@@ -245,6 +284,8 @@ class PolynomialAbstraction:
         self.frozen = True
         original = set(state)
         hypotheses = [h for h in pre_parts if h not in divided]
+        pins = {a: b for h in hypotheses if isinstance(h, sympy.Eq)
+                for a, b in ((h.lhs, h.rhs), (h.rhs, h.lhs)) if a.is_Symbol and b.is_Rational}
         facts, premises, moving = [], [], []
         for t in self.terms.values():
             changed = t.argument.free_symbols & original
@@ -252,7 +293,7 @@ class PolynomialAbstraction:
                 raise NotAbstracted(
                     f"fractional power ({to_infix(t.argument)})^(1/{t.index}) of a term the "
                     f"ODE changes ({sorted(s.name for s in changed)[0]}')")
-            facts += t.facts()
+            facts += t.facts() + t.at_zero(pins)
             if changed:
                 moving.append(t)
                 state += [s for s in t.symbols if s not in state]
@@ -307,7 +348,9 @@ class PolynomialAbstraction:
                         and not h.free_symbols & set(self.shown)])
         r = t.symbols[0]
         shown = "the precondition" if where == "init" else f"the domain of {where}"
-        goal = rel(t.argument, 0)
+        num, den = sympy.fraction(sympy.together(t.argument))
+        goal = rel(t.argument, 0) if den.is_number else sympy.And(      # n/d >= 0, d != 0
+            sympy.Ne(den, 0), rel(sympy.expand(num * den), 0))
         return (f"root/{r.name}/{where}", sympy.Implies(H, goal, evaluate=False),
                 f"{shown} shows {to_infix(goal)} (the radicand of {r.name})")
 

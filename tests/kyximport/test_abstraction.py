@@ -46,15 +46,22 @@ TRUE = [
           "w'=-y/(x^2+y^2)^(3/2) & (x!=0|y!=0)}] (v^2+w^2)/2-1/(x^2+y^2)^(1/2) = E",
           "Real x, y, v, w, E;"),
     entry("the root of a positive changing term", "x = 1 -> [{x' = 1 & x > 0}] x^(1/2) >= 0"),
+    # exact at the start: t = 0 pins exp(-t/tau) to 1 (u = 0 -> z = 1); the division by a
+    # parameter inside the argument goes to the reciprocals
+    entry("exponential decay with a time constant",
+          "tau > 0 & t = 0 & x = 1 -> [{t' = 1, x' = -x/tau}] x = exp(-t/tau)", "Real x, t;",
+          "Definitions import kyx.math.exp; Real tau; End."),
+    entry("a root of a quotient of parameters",
+          "g > 0 & p > 0 & v = -(g/p)^(1/2) -> [{v' = -g + p*v^2}] v = -(g/p)^(1/2)", "Real v;",
+          "Definitions Real g; Real p; End."),
 ]
 
 # false, and the abstraction says so too (its zero run refutes it): never "false" when the
 # abstraction loses facts, "false" when it is exact (roots)
-FALSE_LOSSY = entry("false: exp(x) grows past 2", "x = 0 -> [{x' = 1}] exp(x) <= 2",
-                    definitions=EXP)
-# true, but its abstraction is false (exp(0) = 1 is lost): reported "false" it would be wrong
-TRUE_BUT_LOST = entry("true: exp(0) = 1, a value the abstraction loses",
-                      "x = 0 -> [{x' = 0}] exp(x) = 1", definitions=EXP)
+FALSE_LOSSY = entry("false: exp(1) > 2", "x = 1 -> [{x' = 1}] exp(x) <= 2", definitions=EXP)
+# true, but its abstraction is false (exp(x)^2 = exp(2x) is lost): "false" would be wrong
+TRUE_BUT_LOST = entry("true: exp(x)^2 = exp(2x), a fact the abstraction loses",
+                      "x = 1 -> [{x' = 0}] exp(x)^2 = exp(2*x)", definitions=EXP)
 FALSE_EXACT = entry("false: x = 2 passes sqrt(2)", "x = 2 -> [{x' = 1}] x <= 2^(1/2)")
 FALSE_EXACT_CHANGING = entry("false: sqrt(9) > 2 at once",
                              "x = 9 -> [{x' = 1 & x > 0}] x^(1/2) <= 2")
@@ -63,7 +70,7 @@ NO_PREMISE = entry("not proved: the radicand may be negative",
                    "x = 0 -> [{x' = sqrt(a)}] x >= 0", "Real x, a;",
                    "Definitions import kyx.math.sqrt; End.")
 # the same problem written by hand without the exp: false, refuted
-POLYNOMIAL = entry("false: z = exp(x) by hand", "x = 0 & z > 0 -> [{x' = 1, z' = z}] z <= 2",
+POLYNOMIAL = entry("false: z = exp(x) by hand", "x = 1 & z > 0 -> [{x' = 1, z' = z}] z <= 2",
                    "Real x, z;")
 
 UNSUPPORTED = [
@@ -74,6 +81,9 @@ UNSUPPORTED = [
      r"exp of sin\(x\): nested"),
     (entry("exp of a rational term", "x = 1 -> [{x' = exp(1/x)}] x >= 0", definitions=EXP),
      "exp of the non-polynomial term"),
+    (entry("exp of a term divided by a changing one",
+           "t = 1 & x = 1 -> [{t' = 1, x' = 1}] exp(x/t) > 0", "Real x, t;", EXP),
+     "exp of the non-polynomial term x/t"),
     (entry("exp of abs", "x = 1 -> [{x' = 1}] exp(abs(x)) >= 1",
            definitions="Definitions import kyx.math.exp; import kyx.math.abs; End."),
      "exp of the non-polynomial term"),
@@ -149,7 +159,7 @@ def test_true_entries_proved_false_ones_never_false_when_over_approximated():
         assert o.verdict == "proved", (o.entry, o.reason)
         assert "abstraction:" in o.reason
     assert v["false: z = exp(x) by hand"].verdict == "false"
-    for name in ["false: exp(x) grows past 2", "true: exp(0) = 1, a value the abstraction loses"]:
+    for name in ["false: exp(1) > 2", "true: exp(x)^2 = exp(2x), a fact the abstraction loses"]:
         assert v[name].verdict == "not_proved", (name, v[name].reason)
         assert "the abstraction is false, not shown for the entry" in v[name].reason
     exact = v["false: x = 2 passes sqrt(2)"]
