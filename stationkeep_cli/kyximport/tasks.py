@@ -114,15 +114,17 @@ def _z3_with_boxes(ob: Obligation, timeout: float) -> tuple:
     order: a proof is a proof, a counterexample is re-checked exactly by ``Backend.check``)."""
     from ..backends.intervals import proved_on_boxes
     start = time.monotonic()
-    r = _z3_stage("quick").check(ob, timeout)
-    if r.verdict in (Verdict.PROVED, Verdict.REFUTED, Verdict.ERROR):
-        return r, timeout
+    quick = _z3_stage("quick").check(ob, timeout)
+    if quick.verdict in (Verdict.PROVED, Verdict.REFUTED):
+        return quick, timeout
     r = _simplified_true(ob)
     if r is not None:
         return r, timeout
     r = proved_on_boxes(ob, timeout, _SIMPLIFIER[0] if _SIMPLIFIER else None)
     # z3 gets what is left of the limit (the task is killed at limit + grace)
     left = max(timeout - (time.monotonic() - start), 0.05)
+    if r is None and quick.verdict is Verdict.ERROR:
+        r = quick       # a model that does not falsify it, and no exact proof: as before
     if r is None:
         r = _z3_stage("full").check(ob, left)
     return r, left

@@ -123,3 +123,21 @@ def test_exact_simplification_after_z3s_first_attempt(monkeypatch):
     tasks._DECIDED.clear()
     bad = _ob(sympy.Implies((x > 0) & (y > 0), (y > 1) | (x < 0)))
     assert tasks.check(bad, "z3", 5.0).verdict is Verdict.REFUTED
+
+
+def test_a_bad_z3_model_does_not_hide_an_exact_proof(monkeypatch):
+    """A model from z3's first attempt that does not falsify the premise (a solver bug) is an
+    error only when no exact method proves the premise (as when those came first)."""
+    from stationkeep_cli.backends import z3backend
+    from stationkeep_cli.backends.base import Raw
+    from stationkeep_cli.kyximport import tasks
+    bogus = lambda ob, budget: Raw("counterexample", "z3 model", {"x": sympy.Integer(1),  # noqa: E731
+                                                                  "y": sympy.Integer(1)})
+    monkeypatch.setattr(z3backend, "_quick_attempt", bogus)
+    tasks._DECIDED.clear()
+    valid = _ob(sympy.Implies((x > 0) & (y > 0), (y > 0) | (x < 0)))
+    assert tasks.check(valid, "z3", 5.0).verdict is Verdict.PROVED
+    tasks._DECIDED.clear()
+    true_for_z3 = _ob(sympy.Implies(x * y > 1, x ** 2 * y ** 2 > 1))   # no exact method
+    r = tasks.check(true_for_z3, "z3", 5.0)
+    assert r.verdict is Verdict.ERROR
