@@ -131,8 +131,8 @@ def test_a_bad_z3_model_does_not_hide_an_exact_proof(monkeypatch):
     from stationkeep_cli.backends import z3backend
     from stationkeep_cli.backends.base import Raw
     from stationkeep_cli.kyximport import tasks
-    bogus = lambda ob, budget: Raw("counterexample", "z3 model", {"x": sympy.Integer(1),  # noqa: E731
-                                                                  "y": sympy.Integer(1)})
+    def bogus(ob, budget):
+        return Raw("counterexample", "z3 model", {"x": sympy.Integer(1), "y": sympy.Integer(1)})
     monkeypatch.setattr(z3backend, "_quick_attempt", bogus)
     tasks._DECIDED.clear()
     valid = _ob(sympy.Implies((x > 0) & (y > 0), (y > 0) | (x < 0)))
