@@ -231,6 +231,7 @@ class Flow:
         self.field = {x: sympy.expand(_sign * fx.as_expr()) for x, fx in _core.field.items()}
         self.gens = _core.gens
         self.ideal = _core.ideal
+        self._reversed = None
 
     def chain(self, p: sympy.Expr) -> tuple:
         """(p, p', ..., p^(N-1)) with N the ideal-chain bound (modulo the invariant ideal)."""
@@ -239,8 +240,12 @@ class Flow:
         return self._core.reversed_chain(p)
 
     def reversed(self) -> "Flow":
-        """The backward flow x' = -f (same ideal: J invariant under f is invariant under -f)."""
-        return Flow(None, (), _core=self._core, _sign=-self._sign)
+        """The backward flow x' = -f (same ideal: J invariant under f is invariant under -f);
+        made once per flow."""
+        if self._reversed is None:
+            self._reversed = Flow(None, (), _core=self._core, _sign=-self._sign)
+            self._reversed._reversed = self
+        return self._reversed
 
     # -- signs near 0+ ---------------------------------------------------------------------
     def positive(self, p: sympy.Expr) -> Boolean:

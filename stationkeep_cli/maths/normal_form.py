@@ -27,6 +27,7 @@ __all__ = ["NormalForms"]
 class NormalForms:
     def __init__(self, ideal: Sequence, gens: Sequence, order: str = "grevlex"):
         self.G = sympy.groebner(list(ideal), *gens, order=order)
+        self.whole = self.G.exprs == [1]        # the ideal is the whole ring
         self.ring = None
         polys = self.G.polys
         self.integral = self.G.domain.is_ZZ     # reduce takes integer coefficients only
@@ -38,7 +39,7 @@ class NormalForms:
     def normal_form(self, expr) -> sympy.Expr:
         """The remainder of ``expr`` modulo the basis, expanded (0 when the ideal is the whole
         ring, whatever ``expr`` is)."""
-        if self.G.exprs == [1]:
+        if self.whole:
             return sympy.Integer(0)
         if self.ring is not None:
             try:
@@ -47,5 +48,7 @@ class NormalForms:
                 e = None
             if e is not None and not (self.integral and any(
                     QQ.denom(c) != 1 for c in e.values())):
-                return sympy.expand(e.rem(self.elements).as_expr())
+                # a ring element's expression is expanded already (a sum of monomials with
+                # rational coefficients): sympy.expand of it is the same expression
+                return e.rem(self.elements).as_expr()
         return sympy.expand(self.G.reduce(sympy.expand(expr))[1])

@@ -49,6 +49,9 @@ degree 2 modulo the coherence equations, and products of up to three of them, wh
 add up), from the atoms of S and their factors, and from the equations of S.  The search runs
 while the obligations are built and trusts nothing it finds: each premise is decided like every
 other obligation, and a variable left without a bound leaves the existence assumption in place.
+
+One piece (about 630 lines): the rules are one search over one state (the bounds found, the
+candidates, their normal forms), and each rule reads what the others found.
 """
 from __future__ import annotations
 
@@ -116,6 +119,38 @@ def _conjuncts(S) -> list:
 
 def _times(M) -> str:
     return "t" if M == 1 else f"{to_infix(M)}*t"
+
+
+_KEPT: dict = {}          # (kind, arguments) -> the value of a pure function of them
+
+
+def _kept(kind: str, key, compute):
+    """compute(), kept per (kind, key) in this process (bases, normal forms, factors)."""
+    if (kind, key) not in _KEPT:
+        if len(_KEPT) > 8192:
+            _KEPT.clear()
+        _KEPT[(kind, key)] = compute()
+    return _KEPT[(kind, key)]
+
+
+def _cofactor(dq, q, state):
+    """c with dq = c*q exactly (polynomial division in the state), else 0."""
+    cof, rem = sympy.div(sympy.Poly(dq, *state), sympy.Poly(q, *state))
+    return cof.as_expr() if rem.is_zero else 0
+
+
+def _expanded_product(factors) -> sympy.Expr:
+    """sympy.expand of the product: in QQ[its symbols] when the factors have rational
+    coefficients (an expanded polynomial has one expression, the canonical sum of its terms)."""
+    gens = sorted(set().union(*[f.free_symbols for f in factors]), key=sympy.default_sort_key)
+    try:
+        ring = PolyRing(gens, QQ, lex)
+        out = ring.one
+        for f in factors:
+            out = out * ring.from_expr(f)
+        return out.as_expr()
+    except (ValueError, CoercionFailed):
+        return sympy.expand(sympy.Mul(*factors))
 
 
 def _rational_above(v) -> sympy.Rational | None:
@@ -188,11 +223,11 @@ class _Search:
             return sympy.expand(expr)
         U = [x for x in first] + [x for x in self.unbounded() if x not in first]
         order = tuple(U + [x for x in self.state if x not in U] + self._consts)
+        ideal = tuple(self.ideal)
         key = (order, expr)
-        if key not in self._nf:
-            if order not in self._gb:
-                self._gb[order] = NormalForms(self.ideal, order, "lex")
-            self._nf[key] = self._gb[order].normal_form(expr)
+        if key not in self._nf:       # the lemmas' staging sets share their equations
+            forms = _kept("basis", (ideal, order), lambda: NormalForms(ideal, order, "lex"))
+            self._nf[key] = _kept("nf", (ideal, order, expr), lambda: forms.normal_form(expr))
         return self._nf[key]
 
     def lie(self, q) -> sympy.Expr:
@@ -397,10 +432,11 @@ class _Search:
         for lhs in seeds:
             if lhs is None or not lhs.free_symbols & set(self.state) or len(base) >= MAX_BASE:
                 continue
-            for q in [lhs] + [f for f, _k in sympy.factor_list(lhs)[1] if f != lhs]:
+            factors = _kept("factors", lhs, lambda: [f for f, _k in sympy.factor_list(lhs)[1]])
+            for q in [lhs] + [f for f in factors if f != lhs]:
                 dq = self.lie(sympy.expand(q))
-                cof, rem = sympy.div(sympy.Poly(dq, *self.state), sympy.Poly(q, *self.state))
-                push(q, cof.as_expr() if rem.is_zero else 0, "atom or variable of S")
+                push(q, _kept("cofactor", (dq, q, self.state), lambda: _cofactor(dq, q, self.state)),
+                     "atom or variable of S")
         self.base = base
         self.candidates = [
             _Candidate(combo) for total in range(1, MAX_PRODUCT + 1)
@@ -408,7 +444,7 @@ class _Search:
 
     def polynomial(self, cand) -> sympy.Expr:
         if cand.q is None:
-            cand.q = sympy.expand(sympy.Mul(*[self.base[i][0] for i in cand.combo]))
+            cand.q = _expanded_product([self.base[i][0] for i in cand.combo])
         return cand.q
 
     def _base_normal_forms(self):
