@@ -152,9 +152,12 @@ class PolynomialAbstraction:
 
     FUNCTIONS = frozenset({"exp", "sin", "cos", "sqrt"})
 
-    def __init__(self, table, changing=frozenset()):
+    def __init__(self, table, changing=frozenset(), constant_only: bool = False):
         self.table = table
         self.changing = frozenset(changing)   # the dL names the program changes
+        # a box-fragment entry (discrete steps): only subterms that the program does not
+        # change, as parameters (box_problem)
+        self.constant_only = constant_only
         self.terms: dict = {}        # (kind, argument, index) -> AbstractedTerm
         self.frozen = False          # after finish: no new subterm (its facts would be missing)
         self.shown: dict = {}        # abstraction symbol -> its subterm as text
@@ -172,6 +175,7 @@ class PolynomialAbstraction:
             return base ** k
         if u == 0:
             return sympy.Integer(0 if name == "sin" else 1)
+        self.constant(name, u)
         if name == "exp":
             return self.term("exp", u, ("exp",)).symbols[0]
         s, c = self.term("trig", u, ("sin", "cos")).symbols
@@ -190,6 +194,7 @@ class PolynomialAbstraction:
             if exact_num and exact_den:
                 return sympy.Rational(num, den), p
         if q.free_symbols & self.changing_symbols():
+            self.constant(f"the fractional power ^(1/{n})", q)
             q = self.argument(f"the fractional power ^(1/{n})", q, divisions=False)
             return self.term("vroot", q, ("invroot",), n).power(p), 1
         return self.term("root", q, ("root",), n).symbols[0], p
@@ -237,6 +242,14 @@ class PolynomialAbstraction:
                 or den.free_symbols & self.changing_symbols():
             raise NotAbstracted(f"{what} of the non-polynomial term {u}")
         return u
+
+    def constant(self, what: str, u) -> None:
+        """In a box-fragment entry, ``u`` must be a term the program does not change."""
+        moving = u.free_symbols & self.changing_symbols()
+        if self.constant_only and moving:
+            raise NotAbstracted(
+                f"{what} of {u}, which the program changes ({sorted(m.name for m in moving)[0]}): "
+                f"abstracted only in entries of guarded ODEs, not with discrete steps")
 
     def changing_symbols(self) -> set:
         """The symbols of the names the program changes (those made so far)."""
@@ -353,6 +366,29 @@ class PolynomialAbstraction:
             sympy.Ne(den, 0), rel(sympy.expand(num * den), 0))
         return (f"root/{r.name}/{where}", sympy.Implies(H, goal, evaluate=False),
                 f"{shown} shows {to_infix(goal)} (the radicand of {r.name})")
+
+    def box_problem(self, problem, refutable):
+        """A box-fragment entry's (problem for proofs, problem for refutations, note) with
+        the facts of its constant subterms: for proofs ``facts -> problem``, a root's facts
+        only where its radicand is ``>= 0`` (there KeYmaera X's value is unknown: any ``r``);
+        for refutations ``q >= 0 & r^n = q & r >= 0`` (every state a real one), or ``false``
+        (no refutation) when some subterm loses facts (exp, sin, cos)."""
+        from ..prove.programs import Connective
+        self.frozen = True
+        proof, refute = [], []
+        for t in self.terms.values():
+            facts = sympy.And(*t.facts())
+            if t.kind == "root" and not t.argument.is_number:
+                defined = sympy.Ge(t.argument, 0, evaluate=False)
+                proof.append(sympy.Implies(defined, facts, evaluate=False))
+                refute += [defined, facts]
+            else:
+                proof.append(facts)
+                refute.append(facts)
+        refute = sympy.false if not self.exact else sympy.And(*refute)
+        return (Connective("->", (sympy.And(*proof), problem)),
+                Connective("->", (refute, problem if refutable is None else refutable)),
+                self.note())
 
     def note(self) -> str:
         texts = "; ".join(t.text() for t in self.terms.values())

@@ -883,7 +883,8 @@ def convert_archive(text: str, file: str | None = None) -> list:
             continue
         try:
             imp = convert_entry(e, index=i, file=file, shared=shared, used_names=used)
-            out.append(_box_if_signs_fixed(imp, e, shared) if imp.premises else imp)
+            out.append(_box_if_signs_fixed(imp, e, shared)
+                       if imp.premises and not imp.abstraction else imp)
         except Unsupported as exc:
             try:
                 out.append(convert_box_entry(e, index=i, file=file, shared=shared,
@@ -1048,7 +1049,8 @@ class _DLReader:
         where = f"assignment to {x.name}"
         divisors: list = []
         e = _where(where, term_to_sympy, term, self.tr.table, definitions=self.tr.defs,
-                   polynomial=False, divisors=divisors, piecewise=True)
+                   polynomial=False, divisors=divisors, piecewise=True,
+                   abstraction=self.tr.abstraction)
         rec = self.reciprocals
         rec.changed = set()        # the reciprocals are set just before: any divisor will do
         cases = [(rec.formula(c, where), rec.term(v, where))
@@ -1101,7 +1103,7 @@ class _DLReader:
             where = f"right-hand side of {x.name}'"
             fld.append((x, _where(where, term_to_sympy, atom.rhs, self.tr.table,
                                   definitions=self.tr.defs, polynomial=False,
-                                  divisors=divisors)))
+                                  divisors=divisors, abstraction=self.tr.abstraction)))
         cuts = ()
         if p.annotation is not None and p.annotation.kind == "invariant":
             cuts = tuple(self.tr.formula(c, "ODE @invariant", polynomial=False)
@@ -1181,6 +1183,8 @@ def convert_box_entry(entry: A.Entry, *, index: int = 0, file: str | None = None
     blocks = _definition_blocks(entry, shared)
     tr = _Translator(_symbol_table(entry, blocks), definitions_table(shared, entry.definitions))
     progs = _program_definitions(blocks)
+    tr.abstraction = PolynomialAbstraction(tr.table, _ast_bound(entry.problem, set(), progs),
+                                           constant_only=True)   # roots of constants
     reader = _DLReader(tr, progs)
     problem = reader.formula(entry.problem)
     refutable = None
@@ -1190,6 +1194,10 @@ def convert_box_entry(entry: A.Entry, *, index: int = 0, file: str | None = None
         # the runs where no divisor is 0, every one a real run: for refutations only
         refutable = _DLReader(tr, progs, refutable=True,
                               reciprocals=reader.reciprocals).formula(entry.problem)
+    notes = []
+    if tr.abstraction.terms:
+        problem, refutable, note = tr.abstraction.box_problem(problem, refutable)
+        notes.append(note)
     bound = _ast_bound(entry.problem, set(), progs)
     _definitions_read_no_changed_variable(tr.defs, bound)
     pre = _top_precondition(problem)
@@ -1210,4 +1218,4 @@ def convert_box_entry(entry: A.Entry, *, index: int = 0, file: str | None = None
                       spec_name=spec_identifier(entry.name, used_names), problem=problem,
                       precondition=pre, dl_names={v: k for k, v in tr.table.items()},
                       loop_hints=tuple(tactic_loop), cut_hints=tuple(tactic_cuts),
-                      why_not_spec=why_not_spec, refutable=refutable)
+                      why_not_spec=why_not_spec, refutable=refutable, notes=notes)

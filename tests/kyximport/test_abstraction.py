@@ -12,7 +12,7 @@ from stationkeep_cli.errors import Unsupported
 from stationkeep_cli.kyx.parser import parse_formula
 from stationkeep_cli.kyx.to_sympy import formula_to_sympy
 from stationkeep_cli.kyximport.check import check_imported
-from stationkeep_cli.kyximport.convert import Imported, Skipped, convert_archive
+from stationkeep_cli.kyximport.convert import BoxProblem, Imported, Skipped, convert_archive
 
 EXP = "Definitions import kyx.math.exp; End."
 TRIG = "Definitions import kyx.math.sin; import kyx.math.cos; End."
@@ -171,3 +171,31 @@ def test_true_entries_proved_false_ones_never_false_when_over_approximated():
     premise = v["not proved: the radicand may be negative"]
     assert premise.verdict == "not_proved" and "a >= 0" in premise.reason
     assert sympy.Rational(premise.counterexample["a"]) < 0
+
+
+BOX = [
+    entry("true: a root of parameters in a program with a discrete step",
+          "g > 0 & p > 0 & v = -(g/p)^(1/2) -> [t := 0; {v' = -g + p*v^2, t' = 1}] "
+          "v = -(g/p)^(1/2)", "Real v, t;", "Definitions Real g; Real p; End."),
+    entry("true: exp of a parameter assigned", "k > 0 -> [x := exp(k);] x > 0", "Real x, k;",
+          EXP),
+    entry("false: 2 > sqrt(2), exactly", "x = 0 -> [x := 2;] x <= 2^(1/2)"),
+    entry("false: exp(1) > 2, not reported false", "x = 0 -> [x := exp(1);] x <= 2",
+          definitions=EXP),
+    entry("unsupported: exp of a changing term with a discrete step",
+          "x = 0 -> [x := x + 1;] exp(x) > 0", definitions=EXP),
+]
+
+
+def test_box_fragment_entries_abstract_constant_subterms_only():
+    items = {it.entry: it for it in convert_archive("\n".join(BOX), "b.kyx")}
+    assert isinstance(items["true: exp of a parameter assigned"], BoxProblem)
+    assert "Polynomial abstraction" in items["true: exp of a parameter assigned"].notes[-1]
+    skipped = items["unsupported: exp of a changing term with a discrete step"]
+    assert isinstance(skipped, Skipped) and "which the program changes (x)" in skipped.reason
+    out, interrupted = check_imported(list(items.values())[:4], jobs=1, timeout=5)
+    v = {o.entry: o for o in out}
+    assert v["true: a root of parameters in a program with a discrete step"].verdict == "proved"
+    assert v["true: exp of a parameter assigned"].verdict == "proved"
+    assert v["false: 2 > sqrt(2), exactly"].verdict == "false"
+    assert v["false: exp(1) > 2, not reported false"].verdict in ("not_proved", "unknown")
