@@ -62,12 +62,14 @@ from dataclasses import dataclass
 import sympy
 
 from ..errors import Unsupported
+from ..kyx import ast as A
+from ..kyx.semantics import KYX_MATH
 from ..maths.lie import lie_derivative
 from ..spec.formula import to_infix
 from .reciprocals import has_division
 
 __all__ = ["PolynomialAbstraction", "AbstractedTerm", "NotAbstracted", "abstracted_plan",
-           "abstracted_outcome"]
+           "abstracted_outcome", "imported_functions"]
 
 
 class NotAbstracted(Unsupported):
@@ -145,6 +147,24 @@ class AbstractedTerm:
         return f"{self.symbols[0].name} = ({u})^(1/{self.index})"
 
 
+def imported_functions(blocks) -> frozenset:
+    """The ``kyx.math`` functions that the Definitions ``blocks`` import (with those their
+    interpretations use: ``tan`` brings ``sin`` and ``cos``).  Only they are abstracted: a
+    function the archive declares itself named ``sin`` (uninterpreted, or defined implicitly)
+    is not KeYmaera X's sine."""
+    names: set = set()
+    for block in blocks:
+        for item in block or ():
+            if isinstance(item, A.Import) and tuple(item.package) == ("kyx", "math"):
+                todo = list(KYX_MATH) if tuple(item.names) == ("*",) else list(item.names)
+                while todo:
+                    n = todo.pop()
+                    if n in KYX_MATH and n not in names:
+                        names.add(n)
+                        todo.extend(KYX_MATH[n][1])
+    return frozenset(names)
+
+
 class PolynomialAbstraction:
     """The abstracted subterms of one entry (the hooks of kyx/to_sympy.py: ``FUNCTIONS``,
     :meth:`function`, :meth:`root`); ``table`` is convert's symbol table (dL name -> symbol,
@@ -152,8 +172,11 @@ class PolynomialAbstraction:
 
     FUNCTIONS = frozenset({"exp", "sin", "cos", "sqrt"})
 
-    def __init__(self, table, changing=frozenset(), constant_only: bool = False):
+    def __init__(self, table, changing=frozenset(), constant_only: bool = False,
+                 functions=FUNCTIONS):
         self.table = table
+        # the functions abstracted: those of FUNCTIONS the entry imports from kyx.math
+        self.FUNCTIONS = frozenset(functions) & type(self).FUNCTIONS
         self.changing = frozenset(changing)   # the dL names the program changes
         # a box-fragment entry (discrete steps): only subterms that the program does not
         # change, as parameters (box_problem)

@@ -70,7 +70,7 @@ from ..kyx import ast as A
 from ..spec.formula import to_infix
 from ..kyx.eliminate import eliminate_min_max_abs, term_cases
 from ..kyx.to_sympy import definitions_table, dl_name, formula_to_sympy, lattice, term_to_sympy
-from .abstraction import NotAbstracted, PolynomialAbstraction
+from .abstraction import NotAbstracted, PolynomialAbstraction, imported_functions
 from .reciprocals import Reciprocals, has_division, rescaled_field
 
 __all__ = ["Mode", "Candidate", "Imported", "Skipped", "convert_entry", "convert_archive",
@@ -702,7 +702,8 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
     progs = _program_definitions(blocks)
     tr = _Translator(_symbol_table(entry, blocks), defs)
     bound = _ast_bound(entry.problem, set(), progs)
-    tr.abstraction = PolynomialAbstraction(tr.table, bound)
+    tr.abstraction = PolynomialAbstraction(tr.table, bound,
+                                           functions=imported_functions(blocks))
     _definitions_read_no_changed_variable(defs, bound)
     interpreted = _interpreted_names(blocks)
 
@@ -1184,7 +1185,8 @@ def convert_box_entry(entry: A.Entry, *, index: int = 0, file: str | None = None
     tr = _Translator(_symbol_table(entry, blocks), definitions_table(shared, entry.definitions))
     progs = _program_definitions(blocks)
     tr.abstraction = PolynomialAbstraction(tr.table, _ast_bound(entry.problem, set(), progs),
-                                           constant_only=True)   # roots of constants
+                                           constant_only=True,   # roots of constants
+                                           functions=imported_functions(blocks))
     reader = _DLReader(tr, progs)
     problem = reader.formula(entry.problem)
     refutable = None

@@ -81,6 +81,12 @@ UNSUPPORTED = [
      r"exp of sin\(x\): nested"),
     (entry("exp of a rational term", "x = 1 -> [{x' = exp(1/x)}] x >= 0", definitions=EXP),
      "exp of the non-polynomial term"),
+    # the archive's own (uninterpreted) sin and cos are not KeYmaera X's: sin^2 + cos^2 = 1
+    # does not hold of them
+    (entry("an uninterpreted function named sin",
+           "x = sin(p) & y = -cos(p) -> [{x' = cos(p), y' = sin(p), p' = 1}] x^2 + y^2 = 1",
+           "Real x, y, p;", "Definitions Real sin(Real t); Real cos(Real t); End."),
+     "non-polynomial function"),
     (entry("exp of a term divided by a changing one",
            "t = 1 & x = 1 -> [{t' = 1, x' = 1}] exp(x/t) > 0", "Real x, t;", EXP),
      "exp of the non-polynomial term x/t"),
