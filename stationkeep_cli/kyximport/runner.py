@@ -30,6 +30,7 @@ __all__ = ["Task", "TaskFailed", "Interrupted", "run_plans", "parallel", "GRACE_
 
 GRACE_S = 2.0          # beyond a task's own limit, before its worker is killed
 DECIDE_FN = "stationkeep_cli.kyximport.tasks:check"   # one obligation (see run_plans' decider)
+SEARCH_FN = "stationkeep_cli.kyximport.tasks:invariance"   # one invariance search
 
 
 @dataclass
@@ -347,16 +348,42 @@ def _decide_batch(plans: _Plans, pool: _Pool, decider):
 
 
 def _known_key(t: Task):
-    """The memo key of an obligation task: its closed formula, backend and time limit."""
+    """The memo key of an obligation task: its closed formula, backend and time limit; of an
+    invariance search: the ODE, the invariant, backend, time limit and method (not its
+    prefix, provenance or budget)."""
     if t.memo_key is None:
-        ob, backend, timeout = t.args
-        t.memo_key = (ob.closed_formula, backend, timeout)
+        if t.fn == SEARCH_FN:
+            ode, inv, _prefix, _prov, backend, timeout, _budget, method = t.args
+            field = tuple(sorted(ode.field.items(), key=lambda kv: str(kv[0])))
+            t.memo_key = (SEARCH_FN, field, ode.domain, ode.context, ode.gens, ode.ideal,
+                          ode.mode, inv, backend, timeout, method)
+        else:
+            ob, backend, timeout = t.args
+            t.memo_key = (ob.closed_formula, backend, timeout)
     return t.memo_key
+
+
+def _search_again(known: tuple, t: Task) -> dict:
+    """A finished invariance search's summary (tasks.invariance) for the same search under
+    ``t``'s prefix: the obligation ids (and the reasons naming them) renamed."""
+    old, out = known
+    new = t.args[2]
+
+    def renamed(text):
+        return text if not isinstance(text, str) else \
+            (new + text[len(old):] if text.startswith(old + "/") else text).replace(
+                old + "/", new + "/")
+    return {**out, "unknown_seconds": 0.0,
+            "left_at": None if out["left_at"] is None else
+            (renamed(out["left_at"][0]), out["left_at"][1]),
+            "failures": [(rule, renamed(oid), verdict, renamed(reason), cex)
+                         for rule, oid, verdict, reason, cex in out["failures"]]}
 
 
 def _answer_known(plans: _Plans, known: dict) -> None:
     """Queued obligations whose formula a worker already proved or refuted (for another
-    entry, or another candidate) get that answer at once, without a worker; so do those true
+    entry, or another candidate) get that answer at once, without a worker, and so do
+    invariance searches a worker already finished (``_remember``); so do obligations true
     by their form alone (``tasks.exactly_true``: most of a box-fragment plan's premises, which
     cost a round trip to a worker each).  ``known`` only grows: a task looked up when it
     held as many answers as now is not looked up again (the queue is scanned on every turn
@@ -366,11 +393,15 @@ def _answer_known(plans: _Plans, known: dict) -> None:
         hits = []
         for q in plans.queue:
             t = q[2]
-            if t.fn != DECIDE_FN or t.known_seen == len(known):
+            if t.fn not in (DECIDE_FN, SEARCH_FN) or t.known_seen == len(known):
                 continue
             t.known_seen = len(known)
             r = known.get(_known_key(t))
-            if r is not None:
+            if r is not None and t.fn == SEARCH_FN:
+                hits.append((q, _search_again(r, t)))
+            elif t.fn == SEARCH_FN:
+                continue
+            elif r is not None:
                 hits.append((q, replace(r, obligation_id=t.args[0].id, seconds=0.0,
                                         cached=True)))
             elif t.by_form is False:             # not looked at yet: once per task
@@ -386,10 +417,16 @@ def _answer_known(plans: _Plans, known: dict) -> None:
 
 
 def _remember(known: dict, t: Task, value) -> None:
+    """Keep a proved or refuted obligation, and an invariance search that ended without an
+    unknown premise (proved, or every rule failed exactly: the same search answers the same;
+    one that hit a time limit is run again)."""
     from ..backends.base import Result, Verdict
     if t.fn == DECIDE_FN and isinstance(value, Result) and \
             value.verdict in (Verdict.PROVED, Verdict.REFUTED):
         known[_known_key(t)] = value
+    elif t.fn == SEARCH_FN and isinstance(value, dict) and not value.get("unknown") and \
+            not value.get("unknown_seconds"):
+        known[_known_key(t)] = (t.args[2], value)
 
 
 def _run_workers(plans: _Plans, jobs: int, decider) -> dict:

@@ -61,3 +61,27 @@ def test_a_queued_obligation_is_looked_up_again_only_when_new_answers_came():
     assert [q[0] for q in book.queue] == ["a"] and book.queue[0][2].known_seen == 1
     assert book.outcomes["b"][0].verdict is Verdict.REFUTED
     assert book.outcomes["b"][0].obligation_id == "b" and book.outcomes["b"][0].cached
+
+
+def _search(prefix: str, inv):
+    from stationkeep_cli.kyximport.runner import SEARCH_FN
+    from stationkeep_cli.prove.invariance import ODE
+    ode = ODE(field={x: -x})
+    (out,) = yield [Task(SEARCH_FN, (ode, inv, prefix, Provenance("t"), "z3", 5.0, 20.0, "auto"),
+                         30.0)]
+    return out
+
+
+def test_a_finished_invariance_search_is_answered_again_under_its_new_prefix():
+    plans = {"a": _search("A/m", x >= 0), "b": _search("B/m", x >= 0),
+             "c": _search("C/m", x >= 1), "d": _search("D/m", x >= 1)}
+    seen = []
+    out = {k: v[0] for k, v in run_plans(plans, jobs=1, on_task=lambda key, task, value, s, c:
+                                         seen.append((key, c))).items()}
+    assert out["a"]["proved"] and out["b"]["proved"] and out["a"]["rule"] == out["b"]["rule"]
+    assert not out["c"]["proved"] and not out["d"]["proved"]     # x >= 1 is left towards 0
+    ids = {k: [f[1] for f in out[k]["failures"] if f[1]] for k in "cd"}
+    assert ids["c"] and all(i.startswith("C/m/") for i in ids["c"])
+    assert ids["d"] == ["D/m/" + i[len("C/m/"):] for i in ids["c"]]
+    assert out["d"]["left_at"] is None or out["d"]["left_at"][0].startswith("D/m/")
+    assert dict(seen)["b"] == 0.0 and dict(seen)["d"] == 0.0     # no worker ran them
