@@ -492,6 +492,46 @@ def _at_centre(node, polys: dict, ops: list, zero: tuple) -> bool:
     return all(values) if node[0] == "and" else any(values)
 
 
+_SIGN = {">": 1, ">=": 1, "<": -1, "<=": -1}
+
+
+def _combination_closes(node, polys: dict, ops: list, zero: tuple) -> bool:
+    """Is the disjunction ``node`` certainly true on the box by a combination of two of its
+    atoms (a Lagrangian, or S-procedure, relaxation)?  Its atoms written ``s > 0`` (or ``s >=
+    0``) and ``e != 0`` (an equation of the hypothesis): if ``c = s + l t > 0`` on the box with
+    ``t`` an ``e`` (``l`` of any sign) or another ``s`` (``l >= 0``), the disjunction holds
+    there (were every atom false, ``c = s + l t <= 0``).  ``l`` is chosen from the linear terms
+    in box coordinates, ``l = -(a.b)/(b.b)`` (exact, rational): it cancels the part of ``s``'s
+    gradient at the centre along ``t``'s, so that near a point of ``t = 0`` where ``s`` is least
+    (``grad s = -l grad t``, the Lagrange condition) the enclosure of ``c`` is of second order
+    in the box's width where those of ``s`` and ``t`` are of first."""
+    if node is False or node[0] != "or":
+        return False
+    atoms = [s[1] for s in node[1] if s[0] == "atom" and (ops[s[1]] in _SIGN
+                                                            or ops[s[1]] == "!=")]
+    if len(atoms) < 2 or all(ops[j] == "!=" for j in atoms):
+        return False
+    signed = {j: ({m: _SIGN[ops[j]] * c for m, c in polys[j].items()} if ops[j] in _SIGN
+                  else polys[j]) for j in atoms}
+    linear = {j: {m: c for m, c in q.items() if sum(m) == 1} for j, q in signed.items()}
+    for j in atoms:
+        if ops[j] == "!=":
+            continue
+        a = linear[j]
+        for k in atoms:
+            b = linear[k]
+            ab = sum(c * b.get(m, 0) for m, c in a.items())
+            bb = sum(c * c for c in b.values())
+            if k == j or not ab or (ops[k] != "!=" and ab > 0):   # l >= 0 for an inequality
+                continue
+            comb = {m: bb * c for m, c in signed[j].items()}        # bb (s + l t), bb > 0
+            for m, c in signed[k].items():
+                comb[m] = comb.get(m, 0) - ab * c
+            if _range(comb, zero)[0] > 0:
+                return True
+    return False
+
+
 def _split_variable(polys: dict, radius: list, zero: tuple, least: list) -> int | None:
     """The variable that carries most of the undecided atoms' uncertainty (floats: a guide),
     among those whose radius is still above ``least``; None when there is none."""
@@ -536,7 +576,7 @@ def decide_on_boxes(f, *, deadline: float, max_boxes: int = MAX_BOXES) -> Interv
     except _NotPolynomial:
         return None
     box = [_dyadic_outward(lo, hi) for lo, hi in box]
-    if len(syms) > WIDE:
+    if sum(1 for lo, hi in box if hi > lo) > WIDE:      # fixed symbols (x = c) cost nothing
         # a 14-variable box cost 2.5 s of every premise (half its limit) before z3, which
         # proves such parts in milliseconds: a margin on the first boxes, or the solvers
         max_boxes = min(max_boxes, WIDE_BOXES)
@@ -561,7 +601,7 @@ def decide_on_boxes(f, *, deadline: float, max_boxes: int = MAX_BOXES) -> Interv
             if sure or never:
                 verdicts[j] = bool(sure)
         node = _residual(node, verdicts)
-        if node is True:
+        if node is True or _combination_closes(node, polys, ops, zero):
             continue
         if node is False or not _at_centre(node, polys, ops, zero):
             point = {s.name: sympy.Rational(c.numerator, c.denominator)

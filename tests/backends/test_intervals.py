@@ -128,3 +128,39 @@ def test_through_the_decider_the_backend_is_intervals(tmp_path):
     assert refuted.verdict in (Verdict.REFUTED, Verdict.UNKNOWN)
     if refuted.verdict is Verdict.REFUTED:
         assert falsifies(obs[1], refuted.counterexample) is True
+
+
+def test_fixed_symbols_do_not_count_as_wide():
+    # 8 symbols, 4 of them pinned by equations (parameters given one value): a 4-dimensional
+    # search, not cut off after WIDE_BOXES
+    from stationkeep_cli.backends.intervals import WIDE_BOXES
+    us = sympy.symbols("u0:4", real=True)
+    cs = sympy.symbols("c0:4", real=True)
+    box = sympy.And(*[(0 <= u) & (u <= 1) for u in us], *[sympy.Eq(c, 1) for c in cs])
+    g = sum(c * u * (1 - u) for c, u in zip(cs, us)) + us[0] * us[1] * us[2] * us[3]
+    r = decide_on_boxes(simplify(sympy.Implies(box, g <= Q(111, 100))),
+                        deadline=time.monotonic() + 20)
+    assert r.verdict == "proved" and r.boxes > WIDE_BOXES
+    false = sympy.Implies(box, g <= 1)                  # 17/16 at the centre
+    r = decide_on_boxes(simplify(false), deadline=time.monotonic() + 20)
+    assert r.verdict == "counterexample" and falsifies(_ob(false), r.point) is True
+
+
+def test_an_equation_of_the_hypothesis_is_combined_with_the_conclusion():
+    # a barrier-like premise: on the circle the conclusion has margin 1/10 but a gradient
+    # 2000 times larger, along the circle's normal; s + l e cancels it (a Lagrangian)
+    on = sympy.Eq(x**2 + y**2, 1)
+    true = sympy.Implies(on, 100 * (x**2 + y**2 - 1) + x / 10 + Q(1, 5) > 0)
+    r = decide_on_boxes(simplify(true), deadline=time.monotonic() + 20)
+    assert r.verdict == "proved" and r.boxes < 100
+    false = sympy.Implies(on, 100 * (x**2 + y**2 - 1) + x / 10 + Q(1, 20) > 0)   # x = -1
+    r = decide_on_boxes(simplify(false), deadline=time.monotonic() + 5)
+    assert r.verdict != "proved"
+    if r.verdict == "counterexample":
+        assert falsifies(_ob(false), r.point) is True
+    # an inequality of the hypothesis is combined with a multiplier >= 0 only
+    inside = sympy.Implies((x**2 + y**2 <= 1) & (x >= 0), Q(31, 10) - x - 2 * (x**2 + y**2) >= 0)
+    assert decide_on_boxes(simplify(inside), deadline=time.monotonic() + 20).verdict == "proved"
+    wrong = sympy.Implies((x**2 + y**2 <= 1) & (x >= 0), x**2 + y**2 - x / 2 >= 0)  # (1/4, 0)
+    r = decide_on_boxes(simplify(wrong), deadline=time.monotonic() + 5)
+    assert r.verdict != "proved"
