@@ -1,4 +1,5 @@
-"""Polynomial abstraction of ``exp``, ``sin``, ``cos`` and fractional powers (check-kyx).
+"""Polynomial abstraction of ``exp``, ``sin``, ``cos``, ``tanh``, ``pi``, ``e`` and fractional
+powers (check-kyx).
 
 Each transcendental subterm of an ODE entry (convert.py) becomes a fresh symbol, the same symbol
 for the same subterm everywhere (pre, post, domain, tests, right-hand sides, annotations), with
@@ -12,6 +13,8 @@ generation", FMSD 2021, its preprocessing; Liu, Zhan & Zhao, EMSOFT 2011):
   ``z' = z * u'`` (``u'`` the Lie derivative of ``u`` in each mode) and the fact ``z > 0``;
 * ``sin(u)``, ``cos(u)``: ``s``, ``c`` with ``s' = c * u'``, ``c' = -s * u'`` and the fact
   ``s^2 + c^2 = 1``;
+* ``tanh(u)``: ``h`` with ``h' = (1 - h^2) * u'`` and the facts ``-1 < h < 1``;
+* ``pi()``, ``e()``: parameters between rational bounds (eight decimals);
 * where the precondition pins ``u`` to 0 (its conjuncts ``x = c``: ``t = 0`` in
   ``exp(-t/tau)``), the initial values ``z = 1``, ``s = 0``, ``c = 1`` join it (exact);
 * ``sqrt(q)``, ``q^(p/n)`` of a term ``q`` that no ODE changes (a quotient ``a/d`` of such
@@ -31,7 +34,10 @@ generation", FMSD 2021, its preprocessing; Liu, Zhan & Zhao, EMSOFT 2011):
   Kepler problem: ``1/(x^2+y^2)^(1/2)`` is ``rho``, ``x/(x^2+y^2)^(3/2)`` is ``x*rho^3``).
 
 When ``u`` is a term no ODE changes, ``z``, ``s``, ``c`` are parameters (their facts constant).
-The facts join the precondition, and those of state variables also every mode's domain.
+The facts join the precondition, and those of state variables also every mode's domain.  Only
+the functions the entry imports from ``kyx.math`` are abstracted (:func:`imported_functions`).
+In an entry of dL's box fragment (discrete steps: convert_box_entry) only subterms that the
+program does not change are, as parameters (:meth:`PolynomialAbstraction.box_problem`).
 Unsupported, with the construct named: other functions (``tan``, ``ln``, ...), an argument that
 is not a polynomial (a division, ``abs``, a nested ``exp(sin(x))``), a root of a term the ODE
 changes, of a negative number or of a rational term.
@@ -45,7 +51,7 @@ formula of the abstraction evaluates there as the original does.  So the abstrac
 gives the original.
 
 Refutations.  The converse fails where facts are lost: ``exp(u)``'s value at a state is not
-algebraic, and ``z > 0`` admits states where ``z != exp(u)``.  Such an abstraction
+algebraic, and ``z > 0`` admits states where ``z != exp(u)`` (so for sin, cos, tanh, pi, e).  Such an abstraction
 OVER-APPROXIMATES (``Imported.over_approximates``): a counterexample of it is not one of the
 entry, and check-kyx reports "not proved" (:func:`abstracted_plan`), never "false".  Roots are
 EXACT: ``r^n = q & r >= 0`` with ``q >= 0`` has the one solution ``r = q^(1/n)``, and
@@ -77,6 +83,11 @@ class NotAbstracted(Unsupported):
     root of a changing term): the entry's reason, also when the box fragment is tried after."""
 
 
+# pi and e: parameters between rational bounds (pi = 3.14159265358..., e = 2.71828182845...)
+_CONSTANTS = {"pi": (sympy.Rational(314159265, 10 ** 8), sympy.Rational(314159266, 10 ** 8)),
+              "e": (sympy.Rational(271828182, 10 ** 8), sympy.Rational(271828183, 10 ** 8))}
+
+
 @dataclass(frozen=True)
 class AbstractedTerm:
     """One abstracted subterm: ``kind`` is ``exp``, ``trig`` (``symbols`` = (sin, cos)) or
@@ -94,6 +105,13 @@ class AbstractedTerm:
     def facts(self) -> list:
         if self.kind == "exp":
             return [sympy.Gt(self.symbols[0], 0, evaluate=False)]
+        if self.kind == "tanh":
+            return [sympy.Gt(self.symbols[0], -1, evaluate=False),
+                    sympy.Lt(self.symbols[0], 1, evaluate=False)]
+        if self.kind in _CONSTANTS:
+            low, high = _CONSTANTS[self.kind]
+            return [sympy.Gt(self.symbols[0], low, evaluate=False),
+                    sympy.Lt(self.symbols[0], high, evaluate=False)]
         if self.kind == "trig":
             s, c = self.symbols
             return [sympy.Eq(s ** 2 + c ** 2, 1, evaluate=False)]
@@ -118,10 +136,11 @@ class AbstractedTerm:
         """The values where the precondition pins the argument to 0 (``pins``: symbol ->
         number, its conjuncts ``x = c``; ``t = 0`` in ``exp(-t/tau)``): ``z = 1``, or
         ``s = 0``, ``c = 1`` -- exact facts of the initial states."""
-        if self.kind not in ("exp", "trig") or sympy.expand(self.argument.xreplace(pins)) != 0:
+        if self.kind not in ("exp", "trig", "tanh") \
+                or sympy.expand(self.argument.xreplace(pins)) != 0:
             return []
-        if self.kind == "exp":
-            return [sympy.Eq(self.symbols[0], 1, evaluate=False)]
+        if self.kind in ("exp", "tanh"):
+            return [sympy.Eq(self.symbols[0], int(self.kind == "exp"), evaluate=False)]
         s, c = self.symbols
         return [sympy.Eq(s, 0, evaluate=False), sympy.Eq(c, 1, evaluate=False)]
 
@@ -130,6 +149,9 @@ class AbstractedTerm:
         if self.kind == "exp":
             (z,) = self.symbols
             return {z: sympy.expand(z * du)}
+        if self.kind == "tanh":            # tanh' = 1 - tanh^2
+            (h,) = self.symbols
+            return {h: sympy.expand((1 - h ** 2) * du)}
         if self.kind == "vroot":           # (q^(-1/n))' = -(1/n) q^(-1/n - 1) q'
             (r,) = self.symbols
             return {r: sympy.expand(-r ** (self.index + 1) * du / self.index)}
@@ -138,8 +160,10 @@ class AbstractedTerm:
 
     def text(self) -> str:
         u = to_infix(self.argument)
-        if self.kind == "exp":
-            return f"{self.symbols[0].name} = exp({u})"
+        if self.kind in ("exp", "tanh"):
+            return f"{self.symbols[0].name} = {self.kind}({u})"
+        if self.kind in _CONSTANTS:
+            return f"{self.symbols[0].name} = {self.kind}"
         if self.kind == "trig":
             return f"{self.symbols[0].name} = sin({u}), {self.symbols[1].name} = cos({u})"
         if self.kind == "vroot":
@@ -170,7 +194,7 @@ class PolynomialAbstraction:
     :meth:`function`, :meth:`root`); ``table`` is convert's symbol table (dL name -> symbol,
     with ``taken`` spec names)."""
 
-    FUNCTIONS = frozenset({"exp", "sin", "cos", "sqrt"})
+    FUNCTIONS = frozenset({"exp", "sin", "cos", "sqrt", "tanh", "pi", "e"})
 
     def __init__(self, table, changing=frozenset(), constant_only: bool = False,
                  functions=FUNCTIONS):
@@ -188,8 +212,12 @@ class PolynomialAbstraction:
 
     # -- the hooks of to_sympy -------------------------------------------------------------
     def function(self, name: str, args: list) -> sympy.Expr:
-        """``exp(u)``, ``sin(u)``, ``cos(u)``, ``sqrt(q)`` -> a number or an abstraction
-        symbol."""
+        """``exp(u)``, ``sin(u)``, ``cos(u)``, ``tanh(u)``, ``sqrt(q)``, ``pi()``, ``e()`` -> a
+        number or an abstraction symbol."""
+        if name in ("pi", "e"):
+            if args:
+                raise NotAbstracted(f"{name} with {len(args)} arguments")
+            return self.term(name, sympy.Integer(0), (name,)).symbols[0]
         if len(args) != 1:
             raise NotAbstracted(f"{name} with {len(args)} arguments")
         u = self.argument(name, args[0])
@@ -197,10 +225,10 @@ class PolynomialAbstraction:
             base, k = self.root(u, 2)
             return base ** k
         if u == 0:
-            return sympy.Integer(0 if name == "sin" else 1)
+            return sympy.Integer(0 if name in ("sin", "tanh") else 1)
         self.constant(name, u)
-        if name == "exp":
-            return self.term("exp", u, ("exp",)).symbols[0]
+        if name in ("exp", "tanh"):
+            return self.term(name, u, (name,)).symbols[0]
         s, c = self.term("trig", u, ("sin", "cos")).symbols
         return s if name == "sin" else c
 
@@ -210,6 +238,8 @@ class PolynomialAbstraction:
         ``(AbstractedTerm.power(p), 1)`` over ``rho = base^(-1/n)`` (see the module)."""
         q = self.argument(f"the fractional power ^(1/{n})", base)
         if q.is_number:
+            if not q.is_Rational:
+                raise NotAbstracted(f"fractional power ({q})^(1/{n}) of an irrational number")
             if q < 0:
                 raise NotAbstracted(f"fractional power ({q})^(1/{n}) of a negative number")
             num, exact_num = sympy.integer_nthroot(int(q.p), n)
@@ -299,8 +329,8 @@ class PolynomialAbstraction:
         self.table.taken.add(spec)
         sym = sympy.Symbol(spec, real=True)
         u = to_infix(u)
-        shown = {"root": f"({u})^(1/{index})", "invroot": f"({u})^(-1/{index})"}.get(
-            name, f"{name}({u})")
+        shown = {"root": f"({u})^(1/{index})", "invroot": f"({u})^(-1/{index})",
+                 "pi": "pi()", "e": "e()"}.get(name, f"{name}({u})")
         self.table[shown] = sym
         self.shown[sym] = shown
         return sym

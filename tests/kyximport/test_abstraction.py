@@ -51,6 +51,11 @@ TRUE = [
     entry("exponential decay with a time constant",
           "tau > 0 & t = 0 & x = 1 -> [{t' = 1, x' = -x/tau}] x = exp(-t/tau)", "Real x, t;",
           "Definitions import kyx.math.exp; Real tau; End."),
+    entry("pi is above 3", "x = pi() -> [{x' = 0}] x > 3",
+          definitions="Definitions import kyx.math.pi; End."),
+    entry("tanh by its derivative 1 - tanh^2",
+          "t = 0 & y = 0 -> [{t' = 1, y' = 1 - tanh(t)^2}] y = tanh(t)", "Real y, t;",
+          "Definitions import kyx.math.tanh; End."),
     entry("a root of a quotient of parameters",
           "g > 0 & p > 0 & v = -(g/p)^(1/2) -> [{v' = -g + p*v^2}] v = -(g/p)^(1/2)", "Real v;",
           "Definitions Real g; Real p; End."),
@@ -62,6 +67,8 @@ FALSE_LOSSY = entry("false: exp(1) > 2", "x = 1 -> [{x' = 1}] exp(x) <= 2", defi
 # true, but its abstraction is false (exp(x)^2 = exp(2x) is lost): "false" would be wrong
 TRUE_BUT_LOST = entry("true: exp(x)^2 = exp(2x), a fact the abstraction loses",
                       "x = 1 -> [{x' = 0}] exp(x)^2 = exp(2*x)", definitions=EXP)
+PI_FALSE = entry("false: pi > 4, not reported false", "x = pi() -> [{x' = 0}] x > 4",
+                 definitions="Definitions import kyx.math.pi; End.")
 FALSE_EXACT = entry("false: x = 2 passes sqrt(2)", "x = 2 -> [{x' = 1}] x <= 2^(1/2)")
 FALSE_EXACT_CHANGING = entry("false: sqrt(9) > 2 at once",
                              "x = 9 -> [{x' = 1 & x > 0}] x^(1/2) <= 2")
@@ -157,7 +164,7 @@ def test_outside_the_abstraction_is_unsupported_with_the_construct(text, reason)
 
 def test_true_entries_proved_false_ones_never_false_when_over_approximated():
     text = "\n".join(TRUE + [FALSE_LOSSY, TRUE_BUT_LOST, FALSE_EXACT, NO_PREMISE, POLYNOMIAL,
-                             FALSE_EXACT_CHANGING, RADICAND_ZERO])
+                             FALSE_EXACT_CHANGING, RADICAND_ZERO, PI_FALSE])
     out, interrupted = check_imported(convert_archive(text, "a.kyx"), jobs=1, timeout=5)
     assert not interrupted
     v = {o.entry: o for o in out}
@@ -165,7 +172,8 @@ def test_true_entries_proved_false_ones_never_false_when_over_approximated():
         assert o.verdict == "proved", (o.entry, o.reason)
         assert "abstraction:" in o.reason
     assert v["false: z = exp(x) by hand"].verdict == "false"
-    for name in ["false: exp(1) > 2", "true: exp(x)^2 = exp(2x), a fact the abstraction loses"]:
+    for name in ["false: exp(1) > 2", "true: exp(x)^2 = exp(2x), a fact the abstraction loses",
+                 "false: pi > 4, not reported false"]:
         assert v[name].verdict == "not_proved", (name, v[name].reason)
         assert "the abstraction is false, not shown for the entry" in v[name].reason
     exact = v["false: x = 2 passes sqrt(2)"]
