@@ -375,7 +375,11 @@ class PolynomialAbstraction:
                 fld.update(t.derivatives(self.derivative(t, m, original)))
             domain = sympy.And(m.domain, *self.state_facts)
             out.append(dataclasses.replace(m, field=fld, domain=domain))
-        return tuple(out), facts, tuple(premises), self.note()
+        note = self.note()
+        if premises:
+            note += (" Proved only with its premises: " + "; ".join(d for _, _, d in premises)
+                     + ".")
+        return tuple(out), facts, tuple(premises), note
 
     @staticmethod
     def derivative(t: AbstractedTerm, mode, original: set):
