@@ -39,6 +39,7 @@ search are the stages of one decision and share its representation (integer poly
 """
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -560,10 +561,84 @@ def _normalised(atoms: list, box: list) -> tuple:
     return centre, radius, polys
 
 
+MAX_VERTICES = 16           # end points of affine symbols (2^k formulas) at most
+
+
+def _interval_of(v, atoms: list):
+    """[lo, hi] of ``v`` from its one-symbol affine atoms (negated: the set where they are
+    false), None when a side is open or an atom is not of that kind."""
+    lo = hi = None
+    for a in atoms:
+        t = _atom_terms(a, (v,))
+        b = _affine_bounds(t, _NEGATED[a.rel_op], 1) if t else {}
+        if 0 not in b:
+            return None
+        l, h = b[0]
+        lo = l if l is not None and (lo is None or l > lo) else lo
+        hi = h if h is not None and (hi is None or h < hi) else hi
+    return None if lo is None or hi is None or hi < lo else (lo, hi)
+
+
+def _end_points(f) -> dict:
+    """Symbols ``v`` of the disjunction ``f`` that occur, besides one-symbol affine bounds
+    ``lo <= v <= hi``, in one atom only, of degree 1 in ``v`` (a parameter of a field linear in
+    it): ``f`` holds for every ``v`` in ``[lo, hi]`` iff it holds at ``lo`` and at ``hi`` (the
+    other atoms do not depend on ``v``, and an affine function positive at both ends of an
+    interval is positive on it) -> {v: (lo, hi)}."""
+    disjuncts = list(f.args) if isinstance(f, sympy.Or) else [f]
+    if not all(isinstance(a, _REL) for a in disjuncts):
+        return {}
+    out = {}
+    for v in sorted(f.free_symbols, key=lambda s: s.name):
+        own = [a for a in disjuncts if v in a.free_symbols]
+        bounds = [a for a in own if a.free_symbols == {v}]
+        rest = [a for a in own if a.free_symbols != {v}]
+        if len(rest) != 1 or not bounds:
+            continue
+        t = _atom_terms(rest[0], (v,) + tuple(sorted(rest[0].free_symbols - {v},
+                                                         key=lambda s: s.name)))
+        if not t or max(m[0] for m in t) != 1:
+            continue
+        span = _interval_of(v, bounds)
+        if span is not None:
+            out[v] = span
+    return out
+
+
 def decide_on_boxes(f, *, deadline: float, max_boxes: int = MAX_BOXES) -> IntervalAnswer | None:
     """Is ``f`` (NNF, polynomial atoms ``p ~ 0``) true everywhere?  Branch and prune on the
     box that bounds its counterexamples (see the module docstring); None when that box is
-    not bounded or an atom is not a polynomial with rational coefficients."""
+    not bounded or an atom is not a polynomial with rational coefficients.  A symbol of
+    degree 1 in the one atom it shares with others (``_end_points``) is replaced by the end
+    points of its interval: 2^k searches of k dimensions fewer."""
+    if not f.free_symbols:
+        return None
+    ends = _end_points(f)
+    while len(ends) > 1 and 2 ** len(ends) > MAX_VERTICES:
+        ends.pop(max(ends, key=lambda s: s.name))
+    if not ends:
+        return _decide_on_box(f, deadline, max_boxes)
+    boxes = 0
+    for corner in itertools.product(*[[(v, lo), (v, hi)] for v, (lo, hi) in ends.items()]):
+        values = {v: sympy.Rational(c.numerator, c.denominator) for v, c in corner}
+        g = f.xreplace(values)
+        a = (IntervalAnswer("counterexample", "intervals: false at end points", {}) if g is
+             sympy.false else _decide_on_box(g, deadline, max_boxes - boxes))
+        if a is None or a.verdict != "proved":
+            if a is not None and a.verdict == "counterexample":
+                a = IntervalAnswer(a.verdict, a.reason, {**a.point, **{v.name: c for v, c in
+                                                                      values.items()}},
+                                   boxes + a.boxes)
+            return a
+        boxes += a.boxes
+    return IntervalAnswer("proved", f"valid on a bounded set: every one of {boxes} boxes closed "
+                          f"by exact interval arithmetic (at both end points of "
+                          f"{', '.join(v.name for v in ends)}, affine there)", boxes=boxes)
+
+
+def _decide_on_box(f, deadline: float, max_boxes: int) -> IntervalAnswer | None:
+    if f is sympy.true:
+        return IntervalAnswer("proved", "true at these end points", boxes=0)
     syms = sorted(f.free_symbols, key=lambda s: s.name)
     if not syms:
         return None

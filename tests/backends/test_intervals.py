@@ -164,3 +164,17 @@ def test_an_equation_of_the_hypothesis_is_combined_with_the_conclusion():
     wrong = sympy.Implies((x**2 + y**2 <= 1) & (x >= 0), x**2 + y**2 - x / 2 >= 0)  # (1/4, 0)
     r = decide_on_boxes(simplify(wrong), deadline=time.monotonic() + 5)
     assert r.verdict != "proved"
+
+
+def test_a_parameter_of_degree_one_is_decided_at_its_end_points():
+    k = sympy.Symbol("k", real=True)
+    square = (-1 <= x) & (x <= 1) & (-1 <= y) & (y <= 1) & (1 <= k) & (k <= 3)
+    true = simplify(sympy.Implies(square & sympy.Eq(x**2 + y**2, 1),
+                                  k * (x**2 + 1) + y**2 * (3 - k) > Q(1, 2)))
+    r = decide_on_boxes(true, deadline=time.monotonic() + 20)
+    assert r.verdict == "proved" and "end points of k" in r.reason
+    false = sympy.Implies(square, k * x * y + 2 > 0)            # k = 3, x = 1, y = -1
+    r = decide_on_boxes(simplify(false), deadline=time.monotonic() + 20)
+    assert r.verdict != "proved"
+    if r.verdict == "counterexample":
+        assert falsifies(_ob(false), r.point) is True
