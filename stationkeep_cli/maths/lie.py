@@ -45,6 +45,9 @@ def _polynomial_lie(expr, field):
                       | set(field), key=lambda s: (s.name, str(s.assumptions0)))
         if not gens:
             return None
+        quick = _ring_lie(expr, field, values, gens)
+        if quick is not None:
+            return quick
         p = sympy.Poly(expr, *gens)
         if not (p.domain.is_ZZ or p.domain.is_QQ):
             return None
@@ -57,6 +60,27 @@ def _polynomial_lie(expr, field):
         return total.as_expr()
     except (sympy.PolynomialError, sympy.SympifyError, TypeError, ValueError):
         return None
+
+
+def _ring_lie(expr, field, values, gens):
+    """The same sum in QQ[gens] (sympy's low-level ring: no ``Poly`` and its options per
+    term); None when an expression is not a polynomial there with exact rational
+    coefficients (then ``Poly`` decides, as before: floats are not rational here)."""
+    from sympy.polys.domains import QQ
+    from sympy.polys.polyerrors import CoercionFailed
+    from sympy.polys.orderings import lex
+    from sympy.polys.rings import PolyRing
+    if expr.has(sympy.Float) or any(v.has(sympy.Float) for v in values):
+        return None
+    try:
+        ring = PolyRing(gens, QQ, lex)
+        p = ring.from_expr(expr)
+        total = ring.zero
+        for x, fx in zip(field, values):
+            total += p.diff(ring.gens[gens.index(x)]) * ring.from_expr(fx)
+    except (ValueError, CoercionFailed):
+        return None
+    return total.as_expr()
 
 
 def higher_lie_derivatives(expr: sympy.Expr, field: Mapping[sympy.Symbol, sympy.Expr], n: int) -> list:

@@ -278,7 +278,8 @@ class _Search:
         in unbounded variables), L free of unbounded variables; None otherwise."""
         U = set(self.unbounded())
         if q not in self._polys:
-            self._polys[q] = sympy.Poly(sympy.expand(q), *self.state).terms()
+            self._polys[q] = _kept("terms", (q, self.state),
+                                   lambda: sympy.Poly(sympy.expand(q), *self.state).terms())
         a, L = None, sympy.Integer(0)
         square = tuple(2 if v == x else 0 for v in self.state)     # the monomial x^2
         for monom, coeff in self._polys[q]:
@@ -292,7 +293,8 @@ class _Search:
             elif vs & U:
                 return None
             else:
-                L += coeff * sympy.Mul(*[v ** k for v, k in zip(self.state, monom)])
+                L += coeff * _kept("monomial", (monom, self.state), lambda: sympy.Mul(
+                    *[v ** k for v, k in zip(self.state, monom)]))
         return None if a is None else (a, sympy.expand(L))
 
     def by_equation(self, x) -> bool:

@@ -337,7 +337,22 @@ def to_infix(obj, names: Mapping[sympy.Symbol, str] | None = None,
     irrational numbers (e.g. map ``sqrt(2)`` to a declared constant); by default ``sqrt(2)`` and
     ``pi`` print as written in a spec.
     """
-    return _Printer(names or {}, constant).p(obj, _P_EQUIV)
+    if names or constant is not None:
+        return _Printer(names or {}, constant).p(obj, _P_EQUIV)
+    try:                               # the plain text, kept per term (descriptions and notes
+        key = (type(obj), obj)         # print the same formulas again and again)
+        text = _INFIX.get(key)
+    except TypeError:                  # not hashable: not kept
+        return _Printer({}, None).p(obj, _P_EQUIV)
+    if text is None:
+        text = _Printer({}, None).p(obj, _P_EQUIV)
+        if len(_INFIX) >= 4096:
+            _INFIX.clear()
+        _INFIX[key] = text
+    return text
+
+
+_INFIX: dict = {}          # (type, term) -> to_infix(term) with no renaming, in this process
 
 
 class _Printer:
