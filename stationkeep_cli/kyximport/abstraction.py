@@ -430,7 +430,6 @@ class PolynomialAbstraction:
         only where its radicand is ``>= 0`` (there KeYmaera X's value is unknown: any ``r``);
         for refutations ``q >= 0 & r^n = q & r >= 0`` (every state a real one), or ``false``
         (no refutation) when some subterm loses facts (exp, sin, cos)."""
-        from ..prove.programs import Connective
         self.frozen = True
         proof, refute = [], []
         for t in self.terms.values():
@@ -443,9 +442,8 @@ class PolynomialAbstraction:
                 proof.append(facts)
                 refute.append(facts)
         refute = sympy.false if not self.exact else sympy.And(*refute)
-        return (Connective("->", (sympy.And(*proof), problem)),
-                Connective("->", (refute, problem if refutable is None else refutable)),
-                self.note())
+        return (_assuming(sympy.And(*proof), problem),
+                _assuming(refute, problem if refutable is None else refutable), self.note())
 
     def note(self) -> str:
         texts = "; ".join(t.text() for t in self.terms.values())
@@ -460,6 +458,15 @@ class PolynomialAbstraction:
         lossy = [f"{t.text()} (only {', '.join(to_infix(f) for f in t.facts())} kept)"
                  for t in self.terms.values() if not t.exact]
         return f"the polynomial abstraction {'; '.join(lossy)}" if lossy else ""
+
+
+def _assuming(facts, problem):
+    """``facts -> problem``, joined to the precondition of ``pre -> rest`` (the shape
+    automaton.py reads)."""
+    from ..prove.programs import Connective, is_first_order
+    if isinstance(problem, Connective) and problem.op == "->" and is_first_order(problem.args[0]):
+        return Connective("->", (sympy.And(facts, problem.args[0]), problem.args[1]))
+    return Connective("->", (facts, problem))
 
 
 def _conjuncts(f) -> list:
