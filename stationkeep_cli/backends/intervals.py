@@ -593,7 +593,9 @@ def _end_points(f) -> dict:
         own = [a for a in disjuncts if v in a.free_symbols]
         bounds = [a for a in own if a.free_symbols == {v}]
         rest = [a for a in own if a.free_symbols != {v}]
-        if len(rest) != 1 or not bounds:
+        # the atom's set in v must be an interval (affine: a half-line, a point or all);
+        # ``a v + b != 0`` holds at both ends of [-1, 1] (v, b = 0) and fails between
+        if len(rest) != 1 or not bounds or rest[0].rel_op == "!=":
             continue
         t = _atom_terms(rest[0], (v,) + tuple(sorted(rest[0].free_symbols - {v},
                                                          key=lambda s: s.name)))
@@ -619,9 +621,14 @@ def decide_on_boxes(f, *, deadline: float, max_boxes: int = MAX_BOXES) -> Interv
     if not ends:
         return _decide_on_box(f, deadline, max_boxes)
     boxes = 0
+    # the rest at the CLOSED end points, without the bounds' own atoms: at an open end (the
+    # bound 0 < v) the bound's atom v <= 0 holds and would say nothing of the other atom
+    disjuncts = f.args if isinstance(f, sympy.Or) else (f,)
+    rest = sympy.Or(*[a for a in disjuncts if not (len(a.free_symbols) == 1
+                                                   and a.free_symbols <= set(ends))])
     for corner in itertools.product(*[[(v, lo), (v, hi)] for v, (lo, hi) in ends.items()]):
         values = {v: sympy.Rational(c.numerator, c.denominator) for v, c in corner}
-        g = f.xreplace(values)
+        g = rest.xreplace(values)
         a = (IntervalAnswer("counterexample", "intervals: false at end points", {}) if g is
              sympy.false else _decide_on_box(g, deadline, max_boxes - boxes))
         if a is None or a.verdict != "proved":

@@ -178,3 +178,21 @@ def test_a_parameter_of_degree_one_is_decided_at_its_end_points():
     assert r.verdict != "proved"
     if r.verdict == "counterexample":
         assert falsifies(_ob(false), r.point) is True
+
+
+def test_end_points_never_prove_a_claim_false_between_them():
+    """The end points show an atom between them only where its set is an interval (not ``!=``)
+    and at the closed ends (at an open end the bound's own atom holds, not the other one)."""
+    v, w = sympy.symbols("v w", real=True)
+    false = [
+        sympy.Implies((0 < v) & (v <= 2) & (0 <= w) & (w <= 1), v + w > Q(3, 2)),  # v=1/2, w=0
+        sympy.Implies((0 <= v) & (v <= 2) & (-1 <= w) & (w <= 1), sympy.Ne(v * w, Q(1, 2))),
+        sympy.Implies((0 <= v) & (v <= 2) & sympy.Eq(w, 0), sympy.Ne(v + w, 1)),   # v = 1
+    ]
+    for f in false:
+        for p in simplified_parts(f):
+            r = decide_on_boxes(p, deadline=time.monotonic() + 5)
+            assert r is None or r.verdict != "proved", (f, r)
+    true = sympy.Implies((0 < v) & (v <= 2) & (0 <= w) & (w <= 1), v + w > -1)
+    r = decide_on_boxes(simplify(true), deadline=time.monotonic() + 5)
+    assert r.verdict == "proved" and "end points of v" in r.reason
