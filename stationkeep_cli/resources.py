@@ -36,21 +36,28 @@ def cache_directory(cache_dir: Path | None = None) -> Path:
 
 
 def lark_tables_file(module_file: str, name: str) -> str | bool:
-    """Where lark keeps the LALR tables of a grammar used by the module ``module_file``: the
-    file ``name`` in that module's ``__pycache__``, as Python keeps the .pyc files (lark
+    """Where lark keeps the LALR tables of a grammar used by the module ``module_file`` (lark
     checks a hash of the grammar, its options and lark's version, and builds them again on
-    any difference); False (no cache: built in memory) when Python writes no bytecode or the
-    folder cannot be made.  Beside the bytecode, not in the user cache directory: a new or
-    cleared cache directory (``$SKVERIFY_CACHE_DIR``) does not cost a rebuild."""
+    any difference): the file ``name`` in that module's ``__pycache__``, as Python keeps the
+    .pyc files, so that a new or cleared cache directory (``$SKVERIFY_CACHE_DIR``) costs no
+    rebuild; when Python writes no bytecode or that folder is not writable, a file in the
+    user cache directory (``cache_directory() / "lark"``); False (built in memory) when
+    neither can be written."""
     folder = os.path.join(os.path.dirname(os.path.abspath(module_file)), "__pycache__")
     path = os.path.join(folder, name)
     if os.path.exists(path):
         return path
     import sys
-    if sys.dont_write_bytecode:
-        return False
+    if not sys.dont_write_bytecode:
+        try:
+            os.makedirs(folder, exist_ok=True)
+            if os.access(folder, os.W_OK):
+                return path
+        except OSError:
+            pass
+    user = cache_directory() / "lark"
     try:
-        os.makedirs(folder, exist_ok=True)
+        user.mkdir(parents=True, exist_ok=True)
     except OSError:
         return False
-    return path
+    return str(user / name) if os.access(user, os.W_OK) else False

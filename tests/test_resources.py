@@ -14,15 +14,26 @@ def test_tables_beside_the_bytecode(tmp_path, monkeypatch):
     assert (tmp_path / "pkg" / "__pycache__").is_dir()
 
 
-def test_no_tables_when_python_writes_no_bytecode(tmp_path, monkeypatch):
+def test_the_user_cache_directory_when_python_writes_no_bytecode(tmp_path, monkeypatch):
     monkeypatch.setattr(sys, "dont_write_bytecode", True)
+    monkeypatch.setenv("SKVERIFY_CACHE_DIR", str(tmp_path / "cache"))
     module = tmp_path / "mod.py"
-    assert lark_tables_file(str(module), "g.lark-tables") is False
-    # tables made before are still read
+    assert lark_tables_file(str(module), "g.lark-tables") == \
+        str(tmp_path / "cache" / "lark" / "g.lark-tables")
+    assert not (tmp_path / "__pycache__").exists()
+    # tables made before beside the bytecode are still read
     (tmp_path / "__pycache__").mkdir()
     (tmp_path / "__pycache__" / "g.lark-tables").write_bytes(b"")
     assert lark_tables_file(str(module), "g.lark-tables") == \
         str(tmp_path / "__pycache__" / "g.lark-tables")
+
+
+def test_no_tables_file_when_nothing_is_writable(tmp_path, monkeypatch):
+    monkeypatch.setattr(sys, "dont_write_bytecode", True)
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    monkeypatch.setenv("SKVERIFY_CACHE_DIR", str(blocker / "cache"))    # under a file
+    assert lark_tables_file(str(tmp_path / "mod.py"), "g.lark-tables") is False
 
 
 def test_a_cached_tactic_parser_still_rejects_bad_tactics():
