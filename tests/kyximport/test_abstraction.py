@@ -46,6 +46,8 @@ TRUE = [
           "w'=-y/(x^2+y^2)^(3/2) & (x!=0|y!=0)}] (v^2+w^2)/2-1/(x^2+y^2)^(1/2) = E",
           "Real x, y, v, w, E;"),
     entry("the root of a positive changing term", "x = 1 -> [{x' = 1 & x > 0}] x^(1/2) >= 0"),
+    entry("y follows sqrt(x)",
+          "x = 1 & y = 0 -> [{x' = 1, y' = 1/(2*x^(1/2)) & x > 0}] y = x^(1/2) - 1", "Real x, y;"),
     # exact at the start: t = 0 pins exp(-t/tau) to 1 (u = 0 -> z = 1); the division by a
     # parameter inside the argument goes to the reciprocals
     entry("exponential decay with a time constant",
@@ -213,3 +215,28 @@ def test_box_fragment_entries_abstract_constant_subterms_only():
     assert v["true: exp of a parameter assigned"].verdict == "proved"
     assert v["false: 2 > sqrt(2), exactly"].verdict == "false"
     assert v["false: exp(1) > 2, not reported false"].verdict in ("not_proved", "unknown")
+
+
+# a derivative off by a sign or a factor: never proved (the ghosts' own derivatives are right)
+WRONG_DERIVATIVE = [
+    entry("exp with the wrong rate", "t = 0 & x = 1 -> [{t' = 1, x' = 2*x}] x = exp(t)",
+          "Real x, t;", EXP),
+    entry("sin with the wrong sign", "t = 0 & x = 0 -> [{t' = 1, x' = -cos(t)}] x = sin(t)",
+          "Real x, t;", TRIG),
+    entry("tanh with the wrong derivative",
+          "t = 0 & y = 0 -> [{t' = 1, y' = 1 + tanh(t)^2}] y = tanh(t)", "Real y, t;",
+          "Definitions import kyx.math.tanh; End."),
+    entry("a root with the wrong sign",
+          "x = 1 & y = 0 -> [{x' = 1, y' = -1/(2*x^(1/2)) & x > 0}] y = x^(1/2) - 1", "Real x, y;"),
+]
+
+
+def test_wrong_derivatives_are_never_proved():
+    out, interrupted = check_imported(convert_archive("\n".join(WRONG_DERIVATIVE), "w.kyx"),
+                                      jobs=1, timeout=2, generate=False)
+    assert not interrupted
+    for o in out:
+        assert o.verdict != "proved", (o.entry, o.reason)
+    # the root is exact: its violation at once is a real counterexample run, or not proved
+    assert {o.verdict for o in out} <= {"not_proved", "unknown", "false"}
+    assert all(o.verdict != "false" for o in out[:3])
