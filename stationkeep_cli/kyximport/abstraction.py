@@ -38,9 +38,10 @@ The facts join the precondition, and those of state variables also every mode's 
 the functions the entry imports from ``kyx.math`` are abstracted (:func:`imported_functions`).
 In an entry of dL's box fragment (discrete steps: convert_box_entry) only subterms that the
 program does not change are, as parameters (:meth:`PolynomialAbstraction.box_problem`).
-Unsupported, with the construct named: other functions (``tan``, ``ln``, ...), an argument that
-is not a polynomial (a division, ``abs``, a nested ``exp(sin(x))``), a root of a term the ODE
-changes, of a negative number or of a rational term.
+Unsupported, with the construct named: other functions (``tan``, ``arctan``, ...), an argument
+that is not a polynomial (``abs``, a nested ``exp(sin(x))``, a division by a term the program
+changes), a root of a rational term the ODE changes or of a negative or irrational number, and
+in the box fragment every subterm the program changes.
 
 Soundness (proofs).  Extend a state ``s`` of the original precondition by ``z = exp(u(s))``,
 ``s = sin(u(s))``, ``r = q(s)^(1/n)`` (``q(s) >= 0`` by the premise), ...: it satisfies the
@@ -51,10 +52,10 @@ formula of the abstraction evaluates there as the original does.  So the abstrac
 gives the original.
 
 Refutations.  The converse fails where facts are lost: ``exp(u)``'s value at a state is not
-algebraic, and ``z > 0`` admits states where ``z != exp(u)`` (so for sin, cos, tanh, pi, e).  Such an abstraction
-OVER-APPROXIMATES (``Imported.over_approximates``): a counterexample of it is not one of the
-entry, and check-kyx reports "not proved" (:func:`abstracted_plan`), never "false".  Roots are
-EXACT: ``r^n = q & r >= 0`` with ``q >= 0`` has the one solution ``r = q^(1/n)``, and
+algebraic, and ``z > 0`` admits states where ``z != exp(u)`` (so for sin, cos, tanh, pi, e).
+Such an abstraction OVER-APPROXIMATES (``Imported.over_approximates``): a counterexample of it
+is not one of the entry, and check-kyx reports "not proved" (:func:`abstracted_plan`), never
+"false"; its runs are not searched (check.py).  Roots are EXACT: ``r^n = q & r >= 0`` with ``q >= 0`` has the one solution ``r = q^(1/n)``, and
 ``rho^n * q = 1 & rho > 0`` the one solution ``rho = q^(-1/n)`` (in every domain too, so a run
 of the abstraction is a run of the entry extended), so every state of the abstraction's
 precondition is an original state extended, and a counterexample of an entry whose only
