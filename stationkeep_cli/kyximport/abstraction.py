@@ -55,7 +55,8 @@ Refutations.  The converse fails where facts are lost: ``exp(u)``'s value at a s
 algebraic, and ``z > 0`` admits states where ``z != exp(u)`` (so for sin, cos, tanh, pi, e).
 Such an abstraction OVER-APPROXIMATES (``Imported.over_approximates``): a counterexample of it
 is not one of the entry, and check-kyx reports "not proved" (:func:`abstracted_plan`), never
-"false"; its runs are not searched (check.py).  Roots are EXACT: ``r^n = q & r >= 0`` with ``q >= 0`` has the one solution ``r = q^(1/n)``, and
+"false"; its runs are not searched (check.py).  Roots are EXACT: ``r^n = q & r >= 0`` with
+``q >= 0`` has the one solution ``r = q^(1/n)``, and
 ``rho^n * q = 1 & rho > 0`` the one solution ``rho = q^(-1/n)`` (in every domain too, so a run
 of the abstraction is a run of the entry extended), so every state of the abstraction's
 precondition is an original state extended, and a counterexample of an entry whose only
