@@ -335,7 +335,10 @@ def _shared_work(model: HybridModel) -> None:
     (the child inherits it): the reachability block read (``parse_reachability``; the plans'
     non-vacuity obligations read it too) and the invariant ideal of each lemma's mode
     (``mode_ideal``; the safety plans use it).  Both are kept per model; a block that cannot
-    be read raises its error later, where it did (in the child's build and in the plans)."""
+    be read raises its error later, where it did (in the child's build and in the plans).
+    And z3's bindings (backends/queries: the build's questions; the deciders here): imported
+    once, not in both processes (~0.1 s)."""
+    from ..backends import queries  # noqa: F401 - imported for both processes
     from ..obligations.flows import mode_ideal
     from ..obligations.reach import parse_reachability
     try:
