@@ -55,7 +55,9 @@ Refutations.  The converse fails where facts are lost: ``exp(u)``'s value at a s
 algebraic, and ``z > 0`` admits states where ``z != exp(u)`` (so for sin, cos, tanh, pi, e).
 Such an abstraction OVER-APPROXIMATES (``Imported.over_approximates``): a counterexample of it
 is not one of the entry, and check-kyx reports "not proved" (:func:`abstracted_plan`), never
-"false"; its runs are not searched (check.py).  Roots are EXACT: ``r^n = q & r >= 0`` with
+"false" -- but for a state of the run of duration 0 where every such subterm's argument is 0
+and its symbols have their true values (``exp(0) = 1``: :func:`real_at_zero`); its runs are
+not searched (check.py).  Roots are EXACT: ``r^n = q & r >= 0`` with
 ``q >= 0`` has the one solution ``r = q^(1/n)``, and
 ``rho^n * q = 1 & rho > 0`` the one solution ``rho = q^(-1/n)`` (in every domain too, so a run
 of the abstraction is a run of the entry extended), so every state of the abstraction's
@@ -65,6 +67,7 @@ abstractions are roots is a real one (its premises, decided first, hold).
 from __future__ import annotations
 
 import dataclasses
+import re
 from dataclasses import dataclass
 
 import sympy
@@ -138,13 +141,18 @@ class AbstractedTerm:
         """The values where the precondition pins the argument to 0 (``pins``: symbol ->
         number, its conjuncts ``x = c``; ``t = 0`` in ``exp(-t/tau)``): ``z = 1``, or
         ``s = 0``, ``c = 1`` -- exact facts of the initial states."""
-        if self.kind not in ("exp", "trig", "tanh") \
-                or sympy.expand(self.argument.xreplace(pins)) != 0:
+        values = self.zero_values()
+        if values is None or sympy.expand(self.argument.xreplace(pins)) != 0:
             return []
+        return [sympy.Eq(x, v, evaluate=False) for x, v in values.items()]
+
+    def zero_values(self) -> dict | None:
+        """symbol -> its value where the argument is 0 (exp, sin, cos, tanh), else None."""
         if self.kind in ("exp", "tanh"):
-            return [sympy.Eq(self.symbols[0], int(self.kind == "exp"), evaluate=False)]
-        s, c = self.symbols
-        return [sympy.Eq(s, 0, evaluate=False), sympy.Eq(c, 1, evaluate=False)]
+            return {self.symbols[0]: sympy.Integer(int(self.kind == "exp"))}
+        if self.kind == "trig":
+            return dict(zip(self.symbols, (sympy.Integer(0), sympy.Integer(1))))
+        return None
 
     def derivatives(self, du) -> dict:
         """symbol -> its right-hand side, ``du`` the Lie derivative of the argument."""
@@ -477,19 +485,40 @@ def _conjuncts(f) -> list:
     return list(f.args) if isinstance(f, sympy.And) else [f]
 
 
-def abstracted_outcome(outcome, abstraction: str, over_approximates: str):
-    """The outcome of an abstracted entry: its reason names the abstraction; a "false" of an
-    over-approximating one is "not proved" (its counterexample is one of the abstraction)."""
-    if outcome.verdict == "false" and over_approximates:
+def abstracted_outcome(outcome, imp):
+    """The outcome of the abstracted entry ``imp`` (convert.Imported): its reason names the
+    abstraction; a "false" of an over-approximating one is "not proved" (its counterexample
+    is one of the abstraction) unless :func:`real_at_zero` shows it one of the entry."""
+    if outcome.verdict == "false" and imp.over_approximates and not real_at_zero(outcome, imp):
         return dataclasses.replace(
             outcome, verdict="not_proved",
-            reason=(f"the abstraction is false, not shown for the entry ({over_approximates}): "
-                    f"{outcome.reason}"), time=None)
-    return dataclasses.replace(outcome, reason=f"{outcome.reason}; abstraction: {abstraction}")
+            reason=(f"the abstraction is false, not shown for the entry "
+                    f"({imp.over_approximates}): {outcome.reason}"), time=None)
+    return dataclasses.replace(outcome,
+                               reason=f"{outcome.reason}; abstraction: {imp.abstraction}")
 
 
-def abstracted_plan(plan, abstraction: str, over_approximates: str):
+def real_at_zero(outcome, imp) -> bool:
+    """Is the counterexample state of a "false" by the run of duration 0 one of the entry: the
+    argument of every fact-losing subterm 0 there and its symbols at their true values there
+    (``exp(0) = 1``, ...; the roots are exact)?  Only rational values are read."""
+    if outcome.premise != "refute/zero" or not outcome.counterexample:
+        return False
+    values = {}
+    for sym in imp.symbols:
+        text = outcome.counterexample.get(imp.dl_names.get(sym, sym.name))
+        if text is not None and re.fullmatch(r"-?\d+(/\d+)?", text):
+            values[sym] = sympy.Rational(text)
+    for t in (t for t in imp.abstracted if not t.exact):
+        truth = t.zero_values()
+        if truth is None or sympy.expand(t.argument.xreplace(values)) != 0 \
+                or any(values.get(x) != v for x, v in truth.items()):
+            return False
+    return True
+
+
+def abstracted_plan(plan, imp):
     """The plan (a generator, see runner.py) with its outcome through
     :func:`abstracted_outcome`."""
     outcome = yield from plan
-    return abstracted_outcome(outcome, abstraction, over_approximates)
+    return abstracted_outcome(outcome, imp)

@@ -731,7 +731,7 @@ def plan_entry(imp: Imported, *, backend: str = "z3", timeout: float = 10.0,
         use_lzz = lzz_available()
     plan = _Planner(imp, backend, timeout, use_lzz, generate).plan()
     if imp.abstraction:         # its reason names it; no "false" when it over-approximates
-        return abstracted_plan(plan, imp.abstraction, imp.over_approximates)
+        return abstracted_plan(plan, imp)
     return plan
 
 

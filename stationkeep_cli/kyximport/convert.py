@@ -137,6 +137,7 @@ class Imported:
     # why a counterexample of this problem need not be one of the entry ('' when it is one):
     # check-kyx then never reports "false"
     over_approximates: str = ""
+    abstracted: tuple = ()      # its abstraction.AbstractedTerm (for counterexamples)
 
     @property
     def zero_start(self) -> Boolean:
@@ -760,7 +761,8 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
                     pre=pre, post=post, facts=facts, modes=modes, candidates=candidates,
                     notes=notes, dl_names=dl_names, premises=premises,
                     abstraction="; ".join(t.text() for t in tr.abstraction.terms.values()),
-                    over_approximates=tr.abstraction.over_approximation())
+                    over_approximates=tr.abstraction.over_approximation(),
+                    abstracted=tuple(tr.abstraction.terms.values()))
 
 
 def _pinned(conjuncts: list, state: set) -> dict:

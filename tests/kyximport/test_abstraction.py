@@ -69,6 +69,9 @@ FALSE_LOSSY = entry("false: exp(1) > 2", "x = 1 -> [{x' = 1}] exp(x) <= 2", defi
 # true, but its abstraction is false (exp(x)^2 = exp(2x) is lost): "false" would be wrong
 TRUE_BUT_LOST = entry("true: exp(x)^2 = exp(2x), a fact the abstraction loses",
                       "x = 1 -> [{x' = 0}] exp(x)^2 = exp(2*x)", definitions=EXP)
+# false at time 0 where exp's argument is 0: the abstraction's value there is the true one
+FALSE_AT_ZERO = entry("false: exp(0) = 1 > 1/2 at once", "x = 0 -> [{x' = 1}] exp(x) <= 1/2",
+                      definitions=EXP)
 PI_FALSE = entry("false: pi > 4, not reported false", "x = pi() -> [{x' = 0}] x > 4",
                  definitions="Definitions import kyx.math.pi; End.")
 FALSE_EXACT = entry("false: x = 2 passes sqrt(2)", "x = 2 -> [{x' = 1}] x <= 2^(1/2)")
@@ -166,7 +169,7 @@ def test_outside_the_abstraction_is_unsupported_with_the_construct(text, reason)
 
 def test_true_entries_proved_false_ones_never_false_when_over_approximated():
     text = "\n".join(TRUE + [FALSE_LOSSY, TRUE_BUT_LOST, FALSE_EXACT, NO_PREMISE, POLYNOMIAL,
-                             FALSE_EXACT_CHANGING, RADICAND_ZERO, PI_FALSE])
+                             FALSE_EXACT_CHANGING, RADICAND_ZERO, PI_FALSE, FALSE_AT_ZERO])
     out, interrupted = check_imported(convert_archive(text, "a.kyx"), jobs=1, timeout=5)
     assert not interrupted
     v = {o.entry: o for o in out}
@@ -180,6 +183,9 @@ def test_true_entries_proved_false_ones_never_false_when_over_approximated():
         assert "the abstraction is false, not shown for the entry" in v[name].reason
     exact = v["false: x = 2 passes sqrt(2)"]
     assert exact.verdict == "false" and exact.counterexample["x"] == "2"
+    at_zero = v["false: exp(0) = 1 > 1/2 at once"]
+    assert at_zero.verdict == "false", at_zero.reason
+    assert at_zero.counterexample == {"exp(x)": "1", "x": "0"}
     exact = v["false: sqrt(9) > 2 at once"]
     assert exact.verdict == "false" and exact.counterexample["x"] == "9"
     zero = v["not proved: the radicand reaches 0"]
