@@ -124,7 +124,9 @@ def import_command(archive, outdir, jobs, timeout, backend):
     The specs have no method: key, so skverify check decides them by the same proof search as
     check-kyx (dW, dI, Darboux, barrier, differential cuts, LZZ); check-kyx also uses the
     guards and tests of loop branches, which the spec drops (more runs: sound, but it may
-    then prove less).  An entry shown false (a real counterexample) is skipped with it.
+    then prove less).  An entry shown false (a real counterexample) is skipped with it, and so
+    is one read through a polynomial abstraction that over-approximates it (exp, sin, cos:
+    check-kyx decides those).
 
     A loop of one ODE followed by its jumps (pre -> [{ODE; {?G1; resets1 ++ ...}}*] post, as
     the bouncing ball) becomes a spec with transitions once check-kyx proves it, with the loop
@@ -160,6 +162,12 @@ def import_command(archive, outdir, jobs, timeout, backend):
         if not isinstance(it, Imported):
             skipped.append((it.entry, it.reason))
             bad += it.verdict == "error"
+            continue
+        if it.over_approximates:
+            # the spec would be the abstraction, whose states include some the entry never
+            # reaches: `skverify check` could refute it where the entry is true
+            skipped.append((it.entry, f"{it.over_approximates}: it over-approximates the "
+                            "entry, so a spec of it is not written (check-kyx decides it)"))
             continue
         cand = it.given_candidates[0] if it.given_candidates else None
         if cand is None:

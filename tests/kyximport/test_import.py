@@ -634,3 +634,27 @@ def test_counts_read_as_english(tmp_path):
                                              "Problem x = 0 -> [{x' = 1}] x <= 1 End.\nEnd.\n")),
             "-j", "1")
     assert "(1 entry," in r.output and "1 entries" not in r.output
+
+
+def test_import_skips_an_entry_whose_abstraction_over_approximates(tmp_path):
+    """exp(k) kept only as z > 0: a spec of the abstraction is a different problem (states the
+    entry never reaches), so `skverify check` on it could refute a true entry: import writes
+    none and says why; the exact entry beside it is written."""
+    path = write(tmp_path, r"""
+ArchiveEntry "exp growth"
+Definitions import kyx.math.exp; Real k; End.
+ProgramVariables Real x; End.
+Problem x = 1 -> [{x' = exp(k)*x}@invariant(x > 0)] x > 0 End.
+End.
+
+ArchiveEntry "plain growth"
+ProgramVariables Real x; End.
+Problem x = 1 -> [{x' = x}@invariant(x > 0)] x > 0 End.
+End.
+""")
+    out = tmp_path / "specs"
+    r = run("import", str(path), "-o", str(out), "--timeout", "5", "-j", "1")
+    assert "exp growth: the polynomial abstraction" in r.output, r.output
+    assert "over-approximates the entry" in r.output
+    written = sorted(p.name for p in out.glob("*.yaml"))
+    assert len(written) == 1 and "plain" in written[0], written
