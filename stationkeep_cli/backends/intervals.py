@@ -275,6 +275,125 @@ def _power_sum_bounds(s: dict, n: int) -> dict:
     return out
 
 
+LEADING_BOXES = 400        # boxes at most to bound a leading form from below on the cube
+LEADING_VARIABLES = 4      # ... of at most this many variables
+
+
+def _leading_form_bounds(s: dict, n: int) -> dict:
+    """``s <= 0`` with ``s``'s leading form ``h`` (degree d, even) positive definite: where
+    ``|x|_inf = r``, ``h(x) = r^d h(x/r) >= mu r^d`` with ``mu > 0`` a lower bound of ``h`` on the
+    faces ``x_i = 1`` of the unit cube (``h(-x) = h(x)``: those faces suffice; found by exact
+    branch and bound), and the other terms are at least ``-C_k r^k`` (``C_k``: the sum of the
+    absolute values of the coefficients of degree k); so ``s > 0`` beyond the ``R`` where
+    ``mu - sum C_k R^(k-d)`` (increasing in R) turns positive: ``|x_i| <= R``."""
+    d = max(sum(m) for m in s)
+    vs = sorted({i for m in s for i in range(n) if m[i]})
+    if d % 2 or d < 2 or len(vs) > LEADING_VARIABLES:
+        return {}
+    h = {tuple(m[i] for i in vs): c for m, c in s.items() if sum(m) == d}
+    k = len(vs)
+    mu = None
+    for i in range(k):                 # the face u_i = 1, the others in [-1, 1]
+        face: dict = {}
+        for m, c in h.items():
+            e = m[:i] + (0,) + m[i + 1:]
+            face[e] = face.get(e, 0) + c
+        least = _least_on_cube(face, k)
+        if least is None:
+            return {}
+        mu = least if mu is None else min(mu, least)
+    rest = {}
+    for m, c in s.items():
+        if sum(m) < d:
+            rest[sum(m)] = rest.get(sum(m), Fraction(0)) + abs(c)
+
+    def positive(r: Fraction) -> bool:
+        return mu * r ** d > sum(c * r ** j for j, c in rest.items())
+
+    hi = Fraction(1)
+    while not positive(hi):
+        hi *= 2
+    lo = Fraction(0)
+    for _ in range(12):                # to 2^-12 of the bound
+        mid = (lo + hi) / 2
+        if positive(mid):
+            hi = mid
+        else:
+            lo = mid
+    sub = {tuple(m[i] for i in vs): c for m, c in s.items()}
+    return {v: span for v, span in zip(vs, _contracted(sub, k, hi))}
+
+
+def _contracted(s: dict, k: int, r: Fraction) -> list:
+    """The hull of the boxes of ``[-r, r]^k`` where ``s <= 0`` is possible, after halving
+    each of them in turn (breadth first, while at most ``LEADING_BOXES`` are left): a tighter
+    box for the set ``s <= 0`` than the cube."""
+    den = 1
+    for c in s.values():
+        den = den * c.denominator // math.gcd(den, c.denominator)
+    q = {m: int(c * den) for m, c in s.items()}
+    for i in range(k):
+        q = _substituted(q, i, 0, r.numerator, r.denominator)
+    zero = (0,) * k
+    level = [([Fraction(0)] * k, [r] * k, q)]
+    for depth in range(2 * k * 6):
+        i = depth % k
+        nxt = []
+        for centre, radius, p in level:
+            for sign in (1, -1):
+                half = _substituted(p, i, sign, 1, 2)
+                if _range(half, zero)[0] <= 0:
+                    c = list(centre)
+                    c[i] += sign * radius[i] / 2
+                    rr = list(radius)
+                    rr[i] = radius[i] / 2
+                    nxt.append((c, rr, half))
+        if not nxt or len(nxt) > LEADING_BOXES:
+            break
+        level = nxt
+    return [(min(c[i] - rr[i] for c, rr, _ in level), max(c[i] + rr[i] for c, rr, _ in level))
+            for i in range(k)]
+
+
+def _least_on_cube(q: dict, k: int) -> Fraction | None:
+    """A positive lower bound of ``q`` (exponents -> Fraction) on ``[-1, 1]^k``, by exact
+    branch and bound (``_range`` on halves), or None when none is found in LEADING_BOXES."""
+    zero = (0,) * k
+    stack = [{m: Fraction(c) for m, c in q.items() if c}]
+    least = None
+    count = 0
+    while stack:
+        count += 1
+        if count > LEADING_BOXES:
+            return None
+        p = stack.pop()
+        lo, _ = _range(p, zero)
+        if lo > 0:
+            least = lo if least is None or lo < least else least
+            continue
+        if p.get(zero, 0) <= 0:
+            return None                # not positive at this box's centre
+        weight = [sum(abs(c) * m[i] for m, c in p.items()) for i in range(k)]
+        i = max(range(k), key=lambda j: weight[j])
+        for sign in (1, -1):
+            stack.append(_halved(p, i, sign))
+    return least
+
+
+def _halved(p: dict, i: int, sign: int) -> dict:
+    """``p`` with ``u_i -> (sign + u_i) / 2`` (exact, Fractions: the values are kept)."""
+    out: dict = {}
+    for m, c in p.items():
+        kk = m[i]
+        binom = 1
+        for j in range(kk + 1):
+            t = c * binom * sign ** (kk - j) / Fraction(2) ** kk
+            e = m[:i] + (j,) + m[i + 1:]
+            out[e] = out.get(e, 0) + t
+            binom = binom * (kk - j) // (j + 1)
+    return {m: c for m, c in out.items() if c}
+
+
 def _value(t: dict, point: list) -> Fraction:
     total = Fraction(0)
     for m, c in t.items():
@@ -329,6 +448,9 @@ def _atom_bounds(a, syms: tuple) -> dict:
                 for s in _upper_forms(t, op):
                     _intersect(out, _power_sum_bounds(s, n))
                     _intersect(out, _ellipsoid_bounds(s, n))
+            else:
+                for s in _upper_forms(t, op):
+                    _intersect(out, _leading_form_bounds(s, n))
         if len(_BOUNDS) > _BOUNDS_MAX:
             _BOUNDS.clear()
         _BOUNDS[key] = out
@@ -616,8 +738,8 @@ def decide_on_boxes(f, *, deadline: float, max_boxes: int = MAX_BOXES) -> Interv
     if not f.free_symbols:
         return None
     ends = _end_points(f)
-    while len(ends) > 1 and 2 ** len(ends) > MAX_VERTICES:
-        ends.pop(max(ends, key=lambda s: s.name))
+    while len(ends) > 1 and 2 ** sum(lo < hi for lo, hi in ends.values()) > MAX_VERTICES:
+        ends.pop(max((v for v, (lo, hi) in ends.items() if lo < hi), key=lambda s: s.name))
     if not ends:
         return _decide_on_box(f, deadline, max_boxes)
     boxes = 0
@@ -626,7 +748,8 @@ def decide_on_boxes(f, *, deadline: float, max_boxes: int = MAX_BOXES) -> Interv
     disjuncts = f.args if isinstance(f, sympy.Or) else (f,)
     rest = sympy.Or(*[a for a in disjuncts if not (len(a.free_symbols) == 1
                                                    and a.free_symbols <= set(ends))])
-    for corner in itertools.product(*[[(v, lo), (v, hi)] for v, (lo, hi) in ends.items()]):
+    for corner in itertools.product(*[[(v, lo), (v, hi)] if lo < hi else [(v, lo)]
+                                      for v, (lo, hi) in ends.items()]):   # v = lo: once
         values = {v: sympy.Rational(c.numerator, c.denominator) for v, c in corner}
         g = rest.xreplace(values)
         a = (IntervalAnswer("counterexample", "intervals: false at end points", {}) if g is

@@ -180,6 +180,22 @@ def test_a_parameter_of_degree_one_is_decided_at_its_end_points():
         assert falsifies(_ob(false), r.point) is True
 
 
+def test_a_positive_definite_leading_form_bounds_the_set():
+    # x^4 + x^2 y^2 + y^4 is positive definite: {p <= 0} is bounded, though p mixes x and y
+    p = x**4 + x**2 * y**2 + y**4 - 3 * x**3 + x * y - 2
+    box = bounding_box(simplify(sympy.Not(p <= 0)), [x, y])
+    assert box is not None
+    (lo_x, hi_x), (lo_y, hi_y) = box
+    assert lo_x <= 0 <= hi_x and hi_x >= 3 and hi_x - lo_x < 10 and hi_y - lo_y < 10
+    assert bounding_box(simplify(sympy.Not(x**4 - x**2 * y**2 + y**3 <= 0)), [x, y]) is None
+    # a barrier-like premise on the boundary p = 0 of such a set, true and false
+    dp = sympy.expand(4 * x**3 + 2 * x * y**2)                  # > 0 where x > 0
+    true = sympy.Implies(sympy.Eq(p, 0) & (x >= 3), dp > 100)
+    assert all(r is not None and r.verdict == "proved" for r in _decide(true))
+    false = sympy.Implies(sympy.Eq(p, 0), dp > 0)
+    assert not all(r is not None and r.verdict == "proved" for r in _decide(false, 3.0))
+
+
 def test_end_points_never_prove_a_claim_false_between_them():
     """The end points show an atom between them only where its set is an interval (not ``!=``)
     and at the closed ends (at an open end the bound's own atom holds, not the other one)."""
