@@ -856,13 +856,14 @@ class ReachabilityBuilder:
                 facts.append(f"mode {mode.name} cannot run")
                 continue
             flow = self.flow(mode)
-            facts.append(f"the set is invariant in mode {mode.name}" + _darboux_text(Z, mode, m))
+            darboux = _darboux_text(Z, mode, m)
+            facts.append(f"the set is invariant in mode {mode.name}" + darboux)
             fwd, bwd = invariance_conditions(flow, Z, H)
             for part, cond, what in (("inward", fwd, "LZZ condition 1 of 2, Z -> In_f(Z)"),
                                      ("closed", bwd, "LZZ condition 2 of 2, In_-f(Z) -> Z")):
                 self.ob(f"{pre}/invariant/{part}", self.lift_hyp(cond),
                         (f"outside generic, Z = {ztext} is invariant in mode {mode.name} under "
-                         f"its domain ({what})" + _darboux_text(Z, mode, m)),
+                         f"its domain ({what})" + darboux),
                         premise="special", mode=mode.name, line=line, kind="lzz")
             self.ob(f"{pre}/no-goal", sympy.Implies(self.hyp(Z), sympy.Not(goal)),
                     (f"outside generic the goal {R.goal} = {to_infix(R.regions[R.goal])} never "
