@@ -133,7 +133,7 @@ def import_command(archive, outdir, jobs, timeout, backend):
     invariant that proved it.  Other entries of dL's box fragment are checked by check-kyx
     only (listed as skipped).
     """
-    from ..kyximport.check import check_imported, roundtrip_problems
+    from ..kyximport.check import check_imported
     from ..kyximport.convert import BoxProblem, Imported
     from ..report import plural
     _check_backend(backend)
@@ -163,30 +163,11 @@ def import_command(archive, outdir, jobs, timeout, backend):
             skipped.append((it.entry, it.reason))
             bad += it.verdict == "error"
             continue
-        if it.over_approximates:
-            # the spec would be the abstraction, whose states include some the entry never
-            # reaches: `skverify check` could refute it where the entry is true
-            skipped.append((it.entry, f"{it.over_approximates}: it over-approximates the "
-                            "entry, so a spec of it is not written (check-kyx decides it)"))
+        path, why, error = _imported_spec(it, decided, outdir)
+        bad += error
+        if path is None:
+            skipped.append((it.entry, why))
             continue
-        cand = it.given_candidates[0] if it.given_candidates else None
-        if cand is None:
-            o = decided[it.index]
-            if o.verdict != "proved":
-                what = {"false": "the problem is false",
-                        "not_proved": "not proved"}.get(o.verdict, o.verdict)
-                skipped.append((it.entry, f"{what}: {o.reason}"))
-                bad += o.verdict == "error"
-                continue
-            cand = it.candidates[o.candidate]
-        problems = roundtrip_problems(it, cand)
-        if problems:
-            skipped.append((it.entry, "internal: the spec does not round-trip: " + "; ".join(problems)))
-            bad += 1
-            continue
-        path = outdir / f"{it.spec_name}.yaml"
-        # no method key: skverify check searches the same rules (method: auto)
-        write_atomic(path, _generated_comment(it.spec_yaml(cand), cand))
         written.append(path)
         click.echo(str(path))
     if skipped:
@@ -194,6 +175,32 @@ def import_command(archive, outdir, jobs, timeout, backend):
         for name, reason in skipped:
             click.echo(f"  {name or '<header>'}: {reason}")
     sys.exit(1 if bad else 0)
+
+
+def _imported_spec(it, decided: dict, outdir: Path) -> tuple:
+    """The spec of an imported entry written to ``outdir``: (its path, None, False), or (None,
+    why it is skipped, whether that is an error)."""
+    from ..kyximport.check import roundtrip_problems
+    if it.over_approximates:
+        # the spec would be the abstraction, whose states include some the entry never
+        # reaches: `skverify check` could refute it where the entry is true
+        return None, (f"{it.over_approximates}: it over-approximates the entry, so a spec "
+                      "of it is not written (check-kyx decides it)"), False
+    cand = it.given_candidates[0] if it.given_candidates else None
+    if cand is None:
+        o = decided[it.index]
+        if o.verdict != "proved":
+            what = {"false": "the problem is false",
+                    "not_proved": "not proved"}.get(o.verdict, o.verdict)
+            return None, f"{what}: {o.reason}", o.verdict == "error"
+        cand = it.candidates[o.candidate]
+    problems = roundtrip_problems(it, cand)
+    if problems:
+        return None, "internal: the spec does not round-trip: " + "; ".join(problems), True
+    path = outdir / f"{it.spec_name}.yaml"
+    # no method key: skverify check searches the same rules (method: auto)
+    write_atomic(path, _generated_comment(it.spec_yaml(cand), cand))
+    return path, None, False
 
 
 def _generated_comment(text: str, cand) -> str:
