@@ -705,6 +705,9 @@ def _clear_constant_denominators(expr: sympy.Expr, constants: Mapping) -> sympy.
     constants, as the LZZ procedure and the Lie derivatives modulo the constants' facts need
     (1/s was a PolynomialError there).  Exact: D * D^-1 = 1 wherever m(s) = 0, i.e. at the
     constant's value.  A denominator with several constants is refused (_SeveralConstants)."""
+    if not expr.has(sympy.exp) and all(p.exp.is_Number and p.exp >= 0
+                                       for p in expr.atoms(sympy.Pow)):
+        return expr     # no division by anything but numbers: no symbol in the denominator
     num, den = sympy.fraction(sympy.together(expr))
     consts = den.free_symbols
     if not consts or consts - set(constants):
