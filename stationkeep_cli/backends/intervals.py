@@ -277,6 +277,7 @@ def _power_sum_bounds(s: dict, n: int) -> dict:
 
 LEADING_BOXES = 400        # boxes at most to bound a leading form from below on the cube
 LEADING_VARIABLES = 4      # ... of at most this many variables
+CONTRACTION_HALVES = 300   # halves computed at most to contract the box found from it
 
 
 def _leading_form_bounds(s: dict, n: int) -> dict:
@@ -326,8 +327,8 @@ def _leading_form_bounds(s: dict, n: int) -> dict:
 
 def _contracted(s: dict, k: int, r: Fraction) -> list:
     """The hull of the boxes of ``[-r, r]^k`` where ``s <= 0`` is possible, after halving
-    each of them in turn (breadth first, while at most ``LEADING_BOXES`` are left): a tighter
-    box for the set ``s <= 0`` than the cube."""
+    each of them in turn (breadth first, ``CONTRACTION_HALVES`` halves at most): a tighter box
+    for the set ``s <= 0`` than the cube."""
     den = 1
     for c in s.values():
         den = den * c.denominator // math.gcd(den, c.denominator)
@@ -336,8 +337,12 @@ def _contracted(s: dict, k: int, r: Fraction) -> list:
         q = _substituted(q, i, 0, r.numerator, r.denominator)
     zero = (0,) * k
     level = [([Fraction(0)] * k, [r] * k, q)]
+    spent = 0
     for depth in range(2 * k * 6):
         i = depth % k
+        spent += 2 * len(level)
+        if spent > CONTRACTION_HALVES:
+            break
         nxt = []
         for centre, radius, p in level:
             for sign in (1, -1):
@@ -348,7 +353,7 @@ def _contracted(s: dict, k: int, r: Fraction) -> list:
                     rr = list(radius)
                     rr[i] = radius[i] / 2
                     nxt.append((c, rr, half))
-        if not nxt or len(nxt) > LEADING_BOXES:
+        if not nxt:
             break
         level = nxt
     return [(min(c[i] - rr[i] for c, rr, _ in level), max(c[i] + rr[i] for c, rr, _ in level))
