@@ -212,34 +212,45 @@ def _rational_above(v, den: int = 1000) -> sympy.Rational | None:
         return None
 
 
-def suggested_upper_levels(W, start, context, timeout_s: float) -> list:
+def suggested_upper_levels(W, start, context, timeout_s: float,
+                           deadline: float | None = None) -> list:
     """Upper levels of W over ``start`` suggested by queries (never trusted): the value at a
     model, climbing while a model with a larger value exists, then an upper bound by
-    doubling and bisection.  [] when no model is found."""
+    doubling and bisection.  [] when no model is found.  With ``deadline``
+    (time.monotonic()): no query after it (the best level so far, if any)."""
     from ..backends.queries import satisfiable
     hyp = sympy.And(context, start)
-    m = satisfiable(hyp, timeout_s, terms=(W,))
-    if m.status != "sat":
+
+    def ask(f, terms=()):
+        left = timeout_s if deadline is None else min(timeout_s, deadline - time.monotonic())
+        return satisfiable(f, left, terms=terms) if left > 0.05 else None
+
+    m = ask(hyp, (W,))
+    if m is None or m.status != "sat":
         return []
     low = m.terms[0]
     for _ in range(4):
-        m = satisfiable(sympy.And(hyp, W > low), timeout_s, terms=(W,))
-        if m.status == "unsat":
+        m = ask(sympy.And(hyp, W > low), (W,))
+        if m is not None and m.status == "unsat":
             return [low]                              # the maximum, attained
-        if m.status != "sat":
+        if m is None or m.status != "sat":
             return [_rational_above(low)] if low.is_real else []
         low = m.terms[0]
     low = _rational_above(low) or sympy.Integer(0)
     gap = max(sympy.Integer(1), abs(low))
     for _ in range(6):
-        m = satisfiable(sympy.And(hyp, W > low + gap), timeout_s, terms=(W,))
+        m = ask(sympy.And(hyp, W > low + gap), (W,))
+        if m is None:
+            return []
         if m.status != "unsat":
             gap *= 4
             continue
         high = low + gap
         for _ in range(6):                            # bisection
             mid = _rational_above((low + high) / 2, 64)
-            r = satisfiable(sympy.And(hyp, W > mid), timeout_s)
+            r = ask(sympy.And(hyp, W > mid))
+            if r is None:
+                break
             if r.status == "unsat":
                 high = mid
             else:
@@ -249,10 +260,12 @@ def suggested_upper_levels(W, start, context, timeout_s: float) -> list:
 
 
 def level_guesses(problem: Problem, W, found_by: str, stage: str, *,
-                  timeout_s: float = 2.0) -> list:
+                  timeout_s: float = 2.0, deadline: float | None = None,
+                  signs: tuple = (1, -1)) -> list:
     """The level sets of W through init: ``W = c`` and ``W <= c``, ``W >= c`` where init fixes
     W's value c (evaluation, c may mention parameters); else ``W <= max`` and ``W >= min``
-    over init with the levels suggested by init's comparisons and by queries."""
+    (``signs``: 1 for the first, -1 for the second) over init with the levels suggested by
+    init's comparisons and by queries (none after ``deadline``)."""
     W = sympy.expand(W)
     subs = _equalities(problem.init)
     value = sympy.expand(W.subs(subs))
@@ -264,8 +277,11 @@ def level_guesses(problem: Problem, W, found_by: str, stage: str, *,
         return []                         # a parametric init that does not fix W
     out = []
     for sign, rel in ((1, sympy.Le), (-1, sympy.Ge)):
+        if sign not in signs:
+            continue
         levels = init_bound_levels(sign * W, problem.init)
-        levels += suggested_upper_levels(sign * W, problem.init, problem.context, timeout_s)
+        levels += suggested_upper_levels(sign * W, problem.init, problem.context, timeout_s,
+                                         deadline)
         for c in dict.fromkeys(levels):
             if c is None or not c.is_real:
                 continue
@@ -278,7 +294,7 @@ def level_guesses(problem: Problem, W, found_by: str, stage: str, *,
 # the share of a contained Darboux search's hard limit given to the search itself as its soft
 # limit (darboux_polynomials checks it between elimination steps only; one Groebner basis may
 # run far past it): the rest lets it finish the step it is in and send its answer
-DARBOUX_SOFT_SHARE = 0.6
+DARBOUX_SOFT_SHARE = 0.8
 
 
 def _contained_darboux(fld: dict, variables: tuple, degree: int, constants, seconds: float):
@@ -336,13 +352,19 @@ INTEGRAL_DEGREE = 4
 
 
 def _kernel_integrals(problem: Problem) -> list:
-    """(W, text) for the polynomial first integrals of degree <= INTEGRAL_DEGREE of each mode
-    (maths/darboux.polynomial_first_integrals: the kernel of L_f), powers left out."""
+    """(W, text) for the polynomial first integrals of the least degree (<= INTEGRAL_DEGREE)
+    that has any, of each mode (maths/darboux.polynomial_first_integrals: the kernel of L_f;
+    the higher degrees would add their products), powers left out."""
     from ..maths.darboux import polynomial_first_integrals
     out = []
     for o in problem.odes:
         where = f"mode {o.mode}" if o.mode else "the ODE"
-        for W in polynomial_first_integrals(o.field, tuple(problem.state), INTEGRAL_DEGREE):
+        found = []
+        for d in range(1, INTEGRAL_DEGREE + 1):
+            found = polynomial_first_integrals(o.field, tuple(problem.state), d)
+            if found:
+                break
+        for W in found:
             _, factors = sympy.factor_list(W)
             if len(factors) == 1 and factors[0][1] > 1:
                 continue

@@ -19,6 +19,8 @@ first:
    derivatives of the atoms (after Pegasus, FMSD 2021);
 4c. ``spaces``: the signs of the other basis polynomials of the Darboux cofactor spaces
    (products of Darboux polynomials, a second polynomial with the same cofactor);
+4d. ``equilibria``: Lyapunov quadratics at the other (rational, stable) equilibria and with
+   other Q, levels between init and the unsafe states (lyapunov_candidates.py);
 5. ``sos``: barrier certificates by sum-of-squares programming (sos_barrier.py; optional: cvxpy
    and Clarabel, ``pip install 'skverify[sos]'``, else the stage is skipped with a note): the
    numeric certificate B rounded to rationals, ``B <= 0`` a candidate like any other -- proved
@@ -63,13 +65,13 @@ from .invariance import MAX_DEGREE, ODE, degree_bound, invariance_plan
 from .invariant_candidates import (Guess, Problem, atom_guesses, darboux_guesses,
                                    darboux_results, factor_guesses, integral_polynomials,
                                    known_atoms, level_guesses, normal_form, space_guesses)
-from .lyapunov_candidates import lyapunov_guesses
+from .lyapunov_candidates import equilibria_guesses, lyapunov_guesses
 from .plans import parallel
 
 __all__ = ["Problem", "Guess", "Conjunct", "Generated", "generation_plan", "STAGES",
            "CHEAP_METHODS", "spec_problem"]
 
-STAGES = ("atoms", "integrals", "darboux", "lyapunov", "factors", "spaces", "sos")
+STAGES = ("atoms", "integrals", "darboux", "lyapunov", "factors", "spaces", "equilibria", "sos")
 # the rules tried on every candidate of a stage; LZZ (complete, dearer) once every stage is done
 CHEAP_METHODS = ("dW", "dI", "darboux", "barrier")
 # LZZ's conditions (Lie chains, Groebner bases) are built in this process, with no deadline:
@@ -177,7 +179,9 @@ class _Generation:
         if stage == "spaces":
             return space_guesses(self._darboux)
         if stage == "lyapunov":
-            return lyapunov_guesses(P, self.deadline)
+            return lyapunov_guesses(P)
+        if stage == "equilibria":
+            return equilibria_guesses(P, self.deadline)
         if stage == "sos":
             from .sos_barrier import sos_available, sos_guesses
             if not sos_available():

@@ -1,5 +1,7 @@
-"""Stage "lyapunov" of invariant generation (invgen.py): sublevel sets of quadratic Lyapunov
-functions of the linearisations at equilibria.
+"""Stages "lyapunov" and "equilibria" of invariant generation (invgen.py): sublevel sets of
+quadratic Lyapunov functions of the linearisations at equilibria.  Stage "lyapunov" (cheap,
+early): the origin with Q = I, its level sets through init.  Stage "equilibria" (late, after
+the factors and spaces: queries and an equation solve), as follows.
 
 For an equilibrium e of a mode's field f (f(e) = 0, found exactly: the rational solutions of
 the polynomial system, in a contained child with a hard limit) with Jacobian A = Df(e), the
@@ -28,8 +30,8 @@ import sympy
 from ..spec.formula import to_infix
 from .invariant_candidates import Guess, Problem, level_guesses, suggested_upper_levels
 
-__all__ = ["lyapunov_quadratic", "lyapunov_guesses", "rational_equilibria", "unsafe_levels",
-           "MAX_EQUILIBRIA"]
+__all__ = ["lyapunov_quadratic", "lyapunov_guesses", "equilibria_guesses",
+           "rational_equilibria", "unsafe_levels", "MAX_EQUILIBRIA"]
 
 # the equilibria per mode whose linearisations are tried (stable ones, nearest init first)
 MAX_EQUILIBRIA = 2
@@ -40,6 +42,8 @@ EQUILIBRIA_SECONDS = 1.5
 WEIGHT = 10
 WEIGHTED_VARIABLES = 3
 MAX_VARIABLES = 7
+# the most seconds the stage spends on its levels' queries (past it: no new quadratic)
+STAGE_SECONDS = 6.0
 
 
 def lyapunov_quadratic(fld: Mapping, variables: tuple, at: Mapping | None = None,
@@ -120,50 +124,49 @@ def _model(problem: Problem, symbols: tuple, timeout_s: float) -> dict | None:
     return out
 
 
-def unsafe_levels(problem: Problem, V, timeout_s: float = 2.0) -> list:
-    """Levels m suggested (by queries, never trusted) with V >= m on the unsafe states: those
-    of the post's domain, and of the context, outside post."""
+def unsafe_levels(problem: Problem, V, timeout_s: float = 2.0,
+                  deadline: float | None = None) -> list:
+    """Levels m suggested (by queries, never trusted; none after ``deadline``) with V >= m on
+    the unsafe states: those of the post's domain, and of the context, outside post."""
     unsafe = sympy.And(problem.post_domain, sympy.Not(problem.post))
-    return [-c for c in suggested_upper_levels(-V, unsafe, problem.context, timeout_s)
+    return [-c for c in suggested_upper_levels(-V, unsafe, problem.context, timeout_s, deadline)
             if c is not None and c.is_real]
 
 
-def _levels(problem: Problem, V, text: str, every: bool = False) -> list:
-    """The candidates of one quadratic: ``V <= c`` (c over init; with ``every``, all the
-    level sets through init of level_guesses), ``V <= (c + m)/2`` and ``V < m`` (m under the
-    unsafe states)."""
-    through = [g for g in level_guesses(problem, V, text, "lyapunov")
-               if every or isinstance(g.formula, sympy.LessThan)]
+def _levels(problem: Problem, V, text: str, timeout_s: float = 2.0,
+            deadline: float | None = None) -> list:
+    """The candidates of one definite quadratic: ``V <= c`` (c over init), ``V <= (c + m)/2``
+    and ``V < m`` (m under the unsafe states); each query of the levels' search within
+    ``timeout_s``, none after ``deadline``."""
+    through = [g for g in level_guesses(problem, V, text, "equilibria", timeout_s=timeout_s,
+                                        deadline=deadline, signs=(1,))
+               if isinstance(g.formula, sympy.LessThan)]
     uppers = [g.formula.rhs for g in through if isinstance(g.formula, sympy.LessThan)
               and g.formula.rhs.is_Rational]
     between, under = [], []
-    for m in unsafe_levels(problem, V):
+    for m in unsafe_levels(problem, V, timeout_s, deadline):
         if not m.is_Rational or m <= 0:
             continue
         under.append(Guess(sympy.Lt(V, m, evaluate=False),
                            f"{text}, level under the unsafe states (their min >= "
-                           f"{to_infix(m)})", "lyapunov"))
+                           f"{to_infix(m)})", "equilibria"))
         between += [Guess(sympy.Le(V, (c + m) / 2, evaluate=False),
                           f"{text}, level between init's max {to_infix(c)} and the unsafe "
-                          f"states' min {to_infix(m)}", "lyapunov") for c in uppers if c < m]
+                          f"states' min {to_infix(m)}", "equilibria") for c in uppers if c < m]
     return through + between + under
 
 
 def _quadratics(fld: Mapping, state: tuple, near: dict | None) -> list:
-    """(V, text) for the linearisations at the origin (Q = I, as before: also when not
-    definite) and at up to MAX_EQUILIBRIA stable rational equilibria nearest ``near``, with
-    Q = I and the weighted diagonals."""
+    """(V, where, Q) for the linearisations at up to MAX_EQUILIBRIA stable rational
+    equilibria nearest ``near`` other than the origin, with Q = I and the weighted diagonals,
+    then at the origin (when stable) with the weighted diagonals."""
     out = []
-    V0 = lyapunov_quadratic(fld, state)
-    if V0 is not None:
-        out.append((V0, "the origin", "I"))
-    points = [e for e in rational_equilibria(fld, state) if any(e[x] != 0 for x in state)
-              or V0 is None]
-    if near:
-        points.sort(key=lambda e: sum((e[x] - near.get(x, 0)) ** 2 for x in state))
     n = len(state)
     weights = [(1,) * n] + ([tuple(WEIGHT if i == k else 1 for i in range(n))
                              for k in range(n)] if n <= WEIGHTED_VARIABLES else [])
+    points = [e for e in rational_equilibria(fld, state) if any(e[x] != 0 for x in state)]
+    if near:
+        points.sort(key=lambda e: sum((e[x] - near.get(x, 0)) ** 2 for x in state))
     used = 0
     for e in points:
         found = [(V, w) for w in weights
@@ -171,24 +174,49 @@ def _quadratics(fld: Mapping, state: tuple, near: dict | None) -> list:
         if found:
             used += 1
             where = ", ".join(f"{x} = {to_infix(e[x])}" for x in state)
-            out += [(V, f"the equilibrium {where}", "diag" + str(w) if any(k != 1 for k in w)
-                     else "I") for V, w in found]
+            out += [(V, f"the equilibrium {where}", _q_text(w)) for V, w in found]
         if used >= MAX_EQUILIBRIA:
             break
-    if V0 is not None:                              # the weights at the origin, when stable
-        out += [(V, "the origin", "diag" + str(w)) for w in weights[1:]
-                if (V := lyapunov_quadratic(fld, state, weights=w, definite=True))]
+    out += [(V, "the origin", _q_text(w)) for w in weights
+            if (V := lyapunov_quadratic(fld, state, weights=w, definite=True))]
     return out
 
 
-def lyapunov_guesses(problem: Problem, deadline: float | None = None) -> list:
-    """Stage "lyapunov": the level sets (``_levels``) of each mode's Lyapunov quadratics
-    (``_quadratics``); parameters fixed at a model of init to build them.  No new quadratic's
-    levels are sought after ``deadline`` (time.monotonic())."""
+def _q_text(weights: tuple) -> str:
+    return f"diag{weights}" if any(k != 1 for k in weights) else "I"
+
+
+def lyapunov_guesses(problem: Problem) -> list:
+    """Stage "lyapunov": the level sets through init of each mode's Lyapunov quadratic at the
+    origin with Q = I (not necessarily definite; the cheap one, before the factors)."""
+    out = []
+    params = set(problem.parameters)
+    for o in problem.odes:
+        if params and any(sympy.sympify(v, strict=True).free_symbols & params
+                          for v in o.field.values()):
+            continue
+        V = lyapunov_quadratic(o.field, tuple(problem.state))
+        if V is None:
+            continue
+        where = f"mode {o.mode}" if o.mode else "the ODE"
+        out += level_guesses(problem, V, f"Lyapunov quadratic {to_infix(V)} of {where}'s "
+                             "linearisation (A^T P + P A = -I over QQ)", "lyapunov")
+    return out
+
+
+def equilibria_guesses(problem: Problem, deadline: float | None = None) -> list:
+    """Stage "equilibria" (late: dearer, after the factors and the spaces): the level sets
+    (``_levels``) of the Lyapunov quadratics at other equilibria and with other Q
+    (``_quadratics``); parameters fixed at a model of init to build them.  The stage takes at
+    most STAGE_SECONDS (and nothing past ``deadline``, time.monotonic()): no new quadratic's
+    levels are sought after that, each query of their search a share of it."""
     out, seen = [], set()
+    end = time.monotonic() + STAGE_SECONDS
+    end = end if deadline is None else min(end, deadline)
+    timeout_s = max(0.2, min(1.0, (end - time.monotonic()) / 12))
     state = tuple(problem.state)
     params = tuple(problem.parameters)
-    values = _model(problem, params + state, 2.0)
+    values = _model(problem, params + state, timeout_s)
     if values is None:
         return out
     fixed = {p: values[p] for p in params}
@@ -199,11 +227,11 @@ def lyapunov_guesses(problem: Problem, deadline: float | None = None) -> list:
             continue
         where = f"mode {o.mode}" if o.mode else "the ODE"
         for V, at, Q in _quadratics(fld, state, near):
-            if V in seen or (deadline is not None and time.monotonic() > deadline):
+            if V in seen or time.monotonic() > end:
                 continue
             seen.add(V)
             text = (f"Lyapunov quadratic {to_infix(V)} of {where}'s linearisation at {at} "
                     f"(A^T P + P A = -{Q} over QQ" + (", parameters at a point of init)"
                                                      if fixed else ")"))
-            out += _levels(problem, V, text, every=at == "the origin" and Q == "I")
+            out += _levels(problem, V, text, timeout_s=timeout_s, deadline=end)
     return out

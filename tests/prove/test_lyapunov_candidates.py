@@ -11,7 +11,7 @@ from stationkeep_cli.maths.lie import lie_derivative
 from stationkeep_cli.prove.invariance import ODE
 from stationkeep_cli.prove.invariant_candidates import Problem
 from stationkeep_cli.prove.invgen import generation_plan
-from stationkeep_cli.prove.lyapunov_candidates import (lyapunov_guesses, lyapunov_quadratic,
+from stationkeep_cli.prove.lyapunov_candidates import (equilibria_guesses, lyapunov_quadratic,
                                                        rational_equilibria)
 from stationkeep_cli.spec.formula import parse_formula
 
@@ -51,7 +51,7 @@ def test_lyapunov_quadratic_at_a_stable_equilibrium_and_with_weights():
 @pytest.mark.slow
 def test_levels_between_init_and_the_unsafe_states():
     P = problem(LOGISTIC, "(x - 1)^2 + (y - 1)^2 <= 1/100", "(x - 1)^2 + (y - 1)^2 < 1")
-    guesses = lyapunov_guesses(P)
+    guesses = equilibria_guesses(P)
     texts = [g.found_by for g in guesses]
     assert any("x = 1, y = 1" in t for t in texts)
     assert any("level between init's max" in t for t in texts)
@@ -61,15 +61,15 @@ def test_levels_between_init_and_the_unsafe_states():
 @pytest.mark.slow
 def test_a_level_set_at_a_stable_equilibrium_closes_the_problem(run_plan):
     P = problem(LOGISTIC, "(x - 1)^2 + (y - 1)^2 <= 1/100", "(x - 1)^2 + (y - 1)^2 < 1")
-    out = run_plan(generation_plan(P, stages=("lyapunov",)))
+    out = run_plan(generation_plan(P, stages=("equilibria",)))
     assert out.closed, out.reason
-    assert all(c.stage == "lyapunov" for c in out.conjuncts)
+    assert all(c.stage == "equilibria" for c in out.conjuncts)
     # with a parameter u in [1/2, 2] (x' = u*x*(1 - x)): built at a point of init, proved
     # for every u that init allows (u >= 1/2 cut in first)
     u = SYMBOLS["u"]
     Q = problem({x: u * x * (1 - x), y: x - y}, "(x - 1)^2 + (y - 1)^2 <= 1/100 & 1/2 <= u & "
                 "u <= 2", "(x - 1)^2 + (y - 1)^2 < 1", parameters=(u,))
-    out = run_plan(generation_plan(Q, stages=("atoms", "lyapunov")))
+    out = run_plan(generation_plan(Q, stages=("atoms", "equilibria")))
     assert out.closed, out.reason
 
 
@@ -77,10 +77,10 @@ def test_a_level_set_at_a_stable_equilibrium_closes_the_problem(run_plan):
 def test_a_false_problem_is_not_closed(run_plan):
     # from near (1, 1) the runs stay near it, but init already reaches y > 11/10 - 1/20
     P = problem(LOGISTIC, "(x - 1)^2 + (y - 11/10)^2 <= 1/100", "y <= 11/10")
-    out = run_plan(generation_plan(P, stages=("lyapunov",)))
+    out = run_plan(generation_plan(P, stages=("equilibria",)))
     assert not out.closed
     # parameters are fixed at a point of init to build a candidate, proved for all of them
     a = SYMBOLS["u"]
     Q = problem({x: a * x * (1 - x), y: x - y}, "(x - 1)^2 + (y - 11/10)^2 <= 1/100 & u = 1",
                 "y <= 11/10", parameters=(a,))
-    assert not run_plan(generation_plan(Q, stages=("lyapunov",))).closed
+    assert not run_plan(generation_plan(Q, stages=("equilibria",))).closed
