@@ -379,16 +379,30 @@ def _polynomial(model: HybridModel, f, what: str, *path):
     exprs = ([a.lhs - a.rhs for a in out.atoms(sympy.core.relational.Relational)]
              if isinstance(out, Boolean) and not isinstance(out, sympy.Expr) else [out])
     for e in exprs:
-        try:
-            poly = sympy.Poly(sympy.expand(e), *state)
-        except sympy.PolynomialError:
-            poly = None
-        if poly is None or any(c.free_symbols & set(state) or c.has(sympy.cos, sympy.sin)
-                               for c in poly.coeffs()):
+        if not _polynomial_in(e, tuple(state)):
             raise model.spec.error(f"{what}: {to_infix(e)} is not polynomial in the state "
                                    f"(divide through, or add a variable that abstracts the "
                                    f"non-polynomial term, e.g. 'e: {{abstracts: 1/d}}')", *path)
     return out
+
+
+def _polynomial_in(e, state: tuple) -> bool:
+    """e is a polynomial in ``state`` with coefficients free of it and of cos/sin (kept per
+    (e, state): the regions, lemmas and domains repeat their atoms)."""
+    key = (e, state)
+    if key not in _POLYNOMIAL:
+        if len(_POLYNOMIAL) > 4096:
+            _POLYNOMIAL.clear()
+        try:
+            poly = sympy.Poly(sympy.expand(e), *state)
+        except sympy.PolynomialError:
+            poly = None
+        _POLYNOMIAL[key] = poly is not None and not any(
+            c.free_symbols & set(state) or c.has(sympy.cos, sympy.sin) for c in poly.coeffs())
+    return _POLYNOMIAL[key]
+
+
+_POLYNOMIAL: dict = {}    # (expression, state) -> _polynomial_in's answer
 
 
 def _check_divisions(model: HybridModel, expr, what: str, *path):
