@@ -322,28 +322,29 @@ def _darboux_call(args: tuple, kwargs: dict):
         return None
 
 
+# the share of a mode's Darboux limit given to the search at the full degree (the rest: degree
+# 1, when the full degree did not finish)
+FULL_DEGREE_SHARE = 0.8
+
+
 def darboux_results(problem: Problem, degree: int, time_limit: float) -> list:
     """(ODE, DarbouxResult) for each mode whose field is polynomial (parameters as variables
-    with derivative 0).  Each mode's search keeps ``time_limit`` (seconds, hard): degree 1,
-    2, ... up to ``degree``, each in a contained child killed at what is left of the limit;
-    the result of the highest degree that finished is kept (a search stopped by its soft
-    limit ends the climb: a higher degree would not finish either)."""
+    with derivative 0).  Each mode's search keeps ``time_limit`` (seconds, hard): ``degree``
+    in a contained child killed after FULL_DEGREE_SHARE of it; when that does not finish,
+    degree 1 (the invariant lines and planes: cheap, and often all a proof needs) with what
+    is left."""
     out = []
     variables = tuple(problem.state) + tuple(problem.parameters)
     for o in problem.odes:
         fld = {x: o.field.get(x, sympy.Integer(0)) for x in variables}
         end = time.monotonic() + time_limit
-        best = None
-        for d in range(1, degree + 1):
-            r = _contained_darboux(fld, variables, d, problem.constants,
+        share = FULL_DEGREE_SHARE if degree > 1 else 1.0
+        r = _contained_darboux(fld, variables, degree, problem.constants, share * time_limit)
+        if r is None and degree > 1:
+            r = _contained_darboux(fld, variables, 1, problem.constants,
                                    end - time.monotonic())
-            if r is None:
-                break
-            best = r
-            if not r.complete and any("time limit" in n for n in r.notes):
-                break
-        if best is not None:
-            out.append((o, best))
+        if r is not None:
+            out.append((o, r))
     return out
 
 

@@ -35,8 +35,9 @@ __all__ = ["lyapunov_quadratic", "lyapunov_guesses", "equilibria_guesses",
 
 # the equilibria per mode whose linearisations are tried (stable ones, nearest init first)
 MAX_EQUILIBRIA = 2
-# the hard limit of the search for a mode's rational equilibria (a contained child)
-EQUILIBRIA_SECONDS = 1.5
+# the hard limit of the search for a mode's rational equilibria (a contained child; at most
+# half of what is left of the stage)
+EQUILIBRIA_SECONDS = 3.0
 # the weight of one coordinate in the other choices of Q (diag(1, .., W, .., 1)), tried on
 # systems of at most WEIGHTED_VARIABLES variables
 WEIGHT = 10
@@ -156,15 +157,17 @@ def _levels(problem: Problem, V, text: str, timeout_s: float = 2.0,
     return through + between + under
 
 
-def _quadratics(fld: Mapping, state: tuple, near: dict | None) -> list:
+def _quadratics(fld: Mapping, state: tuple, near: dict | None, seconds: float) -> list:
     """(V, where, Q) for the linearisations at up to MAX_EQUILIBRIA stable rational
-    equilibria nearest ``near`` other than the origin, with Q = I and the weighted diagonals,
-    then at the origin (when stable) with the weighted diagonals."""
+    equilibria nearest ``near`` other than the origin (sought for ``seconds`` at most), with
+    Q = I and the weighted diagonals, then at the origin (when stable) with the weighted
+    diagonals."""
     out = []
     n = len(state)
     weights = [(1,) * n] + ([tuple(WEIGHT if i == k else 1 for i in range(n))
                              for k in range(n)] if n <= WEIGHTED_VARIABLES else [])
-    points = [e for e in rational_equilibria(fld, state) if any(e[x] != 0 for x in state)]
+    points = [e for e in rational_equilibria(fld, state, seconds)
+              if any(e[x] != 0 for x in state)]
     if near:
         points.sort(key=lambda e: sum((e[x] - near.get(x, 0)) ** 2 for x in state))
     used = 0
@@ -226,7 +229,8 @@ def equilibria_guesses(problem: Problem, deadline: float | None = None) -> list:
         if any(v.free_symbols - set(state) for v in fld.values()):
             continue
         where = f"mode {o.mode}" if o.mode else "the ODE"
-        for V, at, Q in _quadratics(fld, state, near):
+        seconds = min(EQUILIBRIA_SECONDS, max(0.0, end - time.monotonic()) / 2)
+        for V, at, Q in _quadratics(fld, state, near, seconds):
             if V in seen or time.monotonic() > end:
                 continue
             seen.add(V)

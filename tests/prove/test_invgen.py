@@ -181,8 +181,8 @@ def test_factor_guesses_are_the_factors_of_the_fields_and_of_the_atoms_derivativ
 
 
 def test_darboux_results_keep_their_limit_and_the_lower_degrees(monkeypatch):
-    # a search that never ends at degree 2 (as one Groebner basis can run far past the soft
-    # limit) is killed at the hard limit; the degree-1 result (x - 1, cofactor y) is kept
+    # a search that never ends at degree 3 (as one Groebner basis can run far past the soft
+    # limit) is killed at its hard limit; degree 1 (x - 1, cofactor y) is searched instead
     import time
     from stationkeep_cli.maths import darboux
     from stationkeep_cli.prove.invariant_candidates import darboux_results
