@@ -31,10 +31,18 @@ is decided by the method of Moore, Kearfott & Cloud, *Introduction to Interval A
   deadline, and when a box ``MAX_DEPTH`` halvings small is still undecided (no margin there:
   the search goes on as long again for a counterexample only, then stops).
 
+Also bounded: ``p <= 0`` with ``p``'s leading form positive definite although ``p`` mixes its
+variables (``_leading_form_bounds``: a degree-6 or -10 certificate from an SOS tool).  Two
+reductions before and inside the search: a parameter of degree 1 in the one atom it shares
+with others is decided at the end points of its interval (``_end_points``: 2^k searches of k
+dimensions fewer); and a box is closed by a Lagrangian (S-procedure) combination ``s + l e >
+0`` of a conclusion and an equation (or, with ``l >= 0``, an inequality) of the hypothesis
+(``_combination_closes``: on a boundary ``p = 0`` the enclosure is then of second order).
+
 Not applicable (``None``) when some variable is not bounded, or an atom is not a polynomial
 with rational coefficients.  Exact arithmetic only: Python integers and fractions.
 
-One piece (about 600 lines): the bounding box, the polynomials in box coordinates and the
+One piece (about 880 lines): the bounding box, the polynomials in box coordinates and the
 search are the stages of one decision and share its representation (integer polynomials).
 """
 from __future__ import annotations
