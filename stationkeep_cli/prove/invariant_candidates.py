@@ -376,9 +376,11 @@ def _kernel_integrals(problem: Problem) -> list:
 
 def integral_polynomials(problem: Problem, results: list) -> list:
     """(W, text) for each first integral: Darboux polynomials with cofactor 0 and polynomial
-    forms of rational first integrals (not constant on the coherent states)."""
+    forms of rational first integrals (not constant on the coherent states); when there is
+    none, the polynomial first integrals of the least degree up to INTEGRAL_DEGREE (the
+    kernel of L_f: beyond the Darboux search's degree, and its level queries are dear)."""
     from ..maths.darboux import polynomial_form, rational_first_integrals
-    out = _kernel_integrals(problem)
+    out = []
     for o, r in results:
         where = f"mode {o.mode}" if o.mode else "the ODE"
         for p in r.polynomials:
@@ -391,6 +393,8 @@ def integral_polynomials(problem: Problem, results: list) -> list:
                 continue
             out.append((form.expression, f"first integral {to_infix(integral.expression)} of "
                         f"{where} (polynomial form {to_infix(form.expression)})"))
+    if not out:           # none from the Darboux search (its degree, its time): the kernel's
+        out = _kernel_integrals(problem)
     seen, unique = set(), []
     for W, text in out:
         key = sympy.expand(W)

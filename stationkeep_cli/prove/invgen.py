@@ -77,6 +77,9 @@ CHEAP_METHODS = ("dW", "dI", "darboux", "barrier")
 # LZZ's conditions (Lie chains, Groebner bases) are built in this process, with no deadline:
 # only tried on systems with at most this many state variables and parameters
 MAX_LZZ_VARIABLES = 4
+# the queries that suggest the levels of the first integrals over init: at most this many
+# seconds in all (then only the levels that init fixes)
+INTEGRAL_LEVEL_SECONDS = 4.0
 # a problem of independent parts (components.py): the parts' generations together may use this
 # share of the time left (the rest: the stages on the whole problem)
 PARTS_SHARE = 0.6
@@ -169,8 +172,10 @@ class _Generation:
             self._darboux = darboux_results(P, self.degree, limit)
         if stage == "integrals":
             out = []
+            end = time.monotonic() + INTEGRAL_LEVEL_SECONDS
+            end = end if self.deadline is None else min(end, self.deadline)
             for W, text in integral_polynomials(P, self._darboux):
-                out += level_guesses(P, W, text, "integrals")
+                out += level_guesses(P, W, text, "integrals", deadline=end)
             return out
         if stage == "darboux":
             return darboux_guesses(self._darboux)
