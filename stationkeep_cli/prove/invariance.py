@@ -52,6 +52,12 @@ RULE_KINDS = {"dW": "domain", "dI": "di-step", "dbx": "darboux", "barrier": "bar
 _PREMISE = {"dW": "domain", "dI": "step", "dbx": "cofactor", "barrier": "boundary"}
 # beyond this total degree, rules that expand derivatives are not tried (never a verdict)
 MAX_DEGREE = 120
+# LZZ's conditions (Lie chains, Groebner bases) over this many symbols or more are built in a
+# contained child killed after LZZ_BUILD_SECONDS (a 4-variable chain's bases ran 24 s in
+# check-kyx's parent, past the entry's budget, with no deadline); the search is then unknown.
+# Fewer symbols: built in this process (cheap, and the flows' memos stay)
+LZZ_CHILD_SYMBOLS = 3
+LZZ_BUILD_SECONDS = 8.0
 
 
 @dataclass(frozen=True)
@@ -271,6 +277,18 @@ def _flow(ode: ODE, gens: tuple):
     return flow
 
 
+def _lzz_conditions(ode: ODE, gens: tuple, S, H) -> tuple:
+    """LZZ's two conditions for ``S`` under ``H`` -> (forward, backward), or (None, why not):
+    run in a contained child (``_Search.lzz``)."""
+    from ..maths.lzz import LieChainTooLong, invariance_conditions
+    try:
+        return invariance_conditions(_flow(ode, gens), S, H)
+    except LieChainTooLong as exc:
+        return None, str(exc)
+    except (sympy.PolynomialError, sympy.polys.polyerrors.PolificationFailed) as exc:
+        return None, f"not polynomial: {exc}"
+
+
 class _Search:
     """The state of one invariance search (see ``invariance_plan``)."""
 
@@ -296,6 +314,7 @@ class _Search:
         self.parts = [inv] if self.too_big else (conjuncts(inv) or [sympy.true])
         self.attempts: list[Attempt] = []
         self.failures: list = []
+        self.lzz_not_built = False       # LZZ's conditions cut off (lzz): unknown, not failed
 
     # -- obligations ---------------------------------------------------------------------
     def text(self, f) -> str:
@@ -383,13 +402,27 @@ class _Search:
         from ..maths.lzz import LieChainTooLong, invariance_conditions
         if self.too_big:
             return None, f"degree above {MAX_DEGREE}: not tried"
-        try:
-            flow = _flow(self.ode, self.gens)
-            fwd, bwd = invariance_conditions(flow, S, H)
-        except LieChainTooLong as exc:
-            return None, str(exc)
-        except (sympy.PolynomialError, sympy.polys.polyerrors.PolificationFailed) as exc:
-            return None, f"not polynomial: {exc}"
+        if len(self.gens) >= LZZ_CHILD_SYMBOLS:
+            from ..backends.procs import contained_call
+            answer = contained_call(_lzz_conditions, (self.ode, self.gens, S, H),
+                                    LZZ_BUILD_SECONDS)
+            if answer[0] == "timeout":
+                self.lzz_not_built = True
+                return None, f"its conditions were not built within {LZZ_BUILD_SECONDS:g} s"
+            if answer[0] != "ok":           # the build failed: no verdict either
+                self.lzz_not_built = True
+                return None, f"its conditions were not built: {answer[1]}"
+            fwd, bwd = answer[1]
+            if fwd is None:
+                return None, bwd
+        else:
+            try:
+                flow = _flow(self.ode, self.gens)
+                fwd, bwd = invariance_conditions(flow, S, H)
+            except LieChainTooLong as exc:
+                return None, str(exc)
+            except (sympy.PolynomialError, sympy.polys.polyerrors.PolificationFailed) as exc:
+                return None, f"not polynomial: {exc}"
         St = self.text(S)
         mode = f"mode {self.ode.mode}" if self.ode.mode else "the ODE"
         return [self.ob("lzz", "inward", where, fwd,
@@ -522,7 +555,7 @@ class _Search:
 
     def _lzz_unknown(self) -> bool:
         lz = [a for a in self.attempts if a.rule == "lzz"]
-        if not lz:
+        if not lz or self.lzz_not_built:
             return True
         return not any(a.result.verdict is Verdict.REFUTED for a in lz)
 
