@@ -327,19 +327,27 @@ def _darboux_call(args: tuple, kwargs: dict):
 FULL_DEGREE_SHARE = 0.8
 
 
-def darboux_results(problem: Problem, degree: int, time_limit: float) -> list:
+def darboux_results(problem: Problem, degree: int, time_limit: float,
+                    deadline: float | None = None) -> list:
     """(ODE, DarbouxResult) for each mode whose field is polynomial (parameters as variables
-    with derivative 0).  Each mode's search keeps ``time_limit`` (seconds, hard): ``degree``
-    in a contained child killed after FULL_DEGREE_SHARE of it; when that does not finish,
+    with derivative 0).  Each mode's search keeps ``time_limit`` (seconds, hard), and with a
+    ``deadline`` (time.monotonic()) at most an equal share of what is left before it (so the
+    modes together end by it): ``degree`` in a contained child killed after
+    FULL_DEGREE_SHARE of its limit; when that does not finish,
     degree 1 (the invariant lines and planes: cheap, and often all a proof needs) with what
     is left."""
     out = []
     variables = tuple(problem.state) + tuple(problem.parameters)
-    for o in problem.odes:
+    for i, o in enumerate(problem.odes):
         fld = {x: o.field.get(x, sympy.Integer(0)) for x in variables}
-        end = time.monotonic() + time_limit
+        mode_limit = time_limit
+        if deadline is not None:
+            mode_limit = min(time_limit, (deadline - time.monotonic()) / (len(problem.odes) - i))
+        if mode_limit <= 0:
+            break
+        end = time.monotonic() + mode_limit
         share = FULL_DEGREE_SHARE if degree > 1 else 1.0
-        r = _contained_darboux(fld, variables, degree, problem.constants, share * time_limit)
+        r = _contained_darboux(fld, variables, degree, problem.constants, share * mode_limit)
         if r is None and degree > 1:
             r = _contained_darboux(fld, variables, 1, problem.constants,
                                    end - time.monotonic())

@@ -167,9 +167,8 @@ class _Generation:
         if stage == "atoms":
             return atom_guesses(P)
         if stage in ("integrals", "darboux", "spaces") and self._darboux is None:
-            limit = self.darboux_seconds if self.deadline is None else \
-                min(self.darboux_seconds, max(0.0, self.deadline - time.monotonic()))
-            self._darboux = darboux_results(P, self.degree, limit)
+            self._darboux = darboux_results(P, self.degree, self.darboux_seconds,
+                                            self.deadline)
         if stage == "integrals":
             out = []
             end = time.monotonic() + INTEGRAL_LEVEL_SECONDS

@@ -198,3 +198,29 @@ def test_darboux_results_keep_their_limit_and_the_lower_degrees(monkeypatch):
     (o, r), = darboux_results(P, 3, 1.5)
     assert r.degree == 1
     assert x - 1 in {sympy.expand(p.polynomial) for p in r.polynomials}
+
+
+def test_the_darboux_searches_of_all_modes_end_by_the_generators_deadline(monkeypatch):
+    """With a deadline each mode's search gets at most an equal share of the time left (the
+    children are killed at their limits): k modes no longer run k x the limit past it.
+    Without one each mode keeps the whole limit.  (A fake clock: every search runs to its
+    limit and finds nothing.)"""
+    from types import SimpleNamespace
+    from stationkeep_cli.prove import invariant_candidates as ic
+    x, y = sympy.symbols("x y", real=True)
+    P = Problem(tuple(ODE({x: c * y, y: -c * x}, sympy.true) for c in (1, 2, 3, 4)),
+                x > 0, x < 5, state=(x, y))
+    clock = SimpleNamespace(now=100.0)
+    monkeypatch.setattr(ic, "time", SimpleNamespace(monotonic=lambda: clock.now))
+    asked = []
+
+    def search(fld, gens, degree, constants, limit):
+        asked.append(limit)
+        clock.now += max(limit, 0.0)
+
+    monkeypatch.setattr(ic, "_contained_darboux", search)
+    ic.darboux_results(P, 2, 20.0, deadline=104.0)
+    assert len(asked) == 8 and clock.now <= 104.0 + 1e-9, (asked, clock.now)
+    asked.clear()
+    ic.darboux_results(P, 2, 20.0)
+    assert asked[::2] == [20.0 * ic.FULL_DEGREE_SHARE] * 4
