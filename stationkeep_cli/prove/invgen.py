@@ -183,7 +183,7 @@ class _Generation:
         if stage == "spaces":
             return space_guesses(self._darboux)
         if stage == "lyapunov":
-            return lyapunov_guesses(P)
+            return lyapunov_guesses(P, self.deadline)
         if stage == "equilibria":
             return equilibria_guesses(P, self.deadline)
         if stage == "sos":

@@ -189,9 +189,10 @@ def _q_text(weights: tuple) -> str:
     return f"diag{weights}" if any(k != 1 for k in weights) else "I"
 
 
-def lyapunov_guesses(problem: Problem) -> list:
+def lyapunov_guesses(problem: Problem, deadline: float | None = None) -> list:
     """Stage "lyapunov": the level sets through init of each mode's Lyapunov quadratic at the
-    origin with Q = I (not necessarily definite; the cheap one, before the factors)."""
+    origin with Q = I (not necessarily definite; the cheap one, before the factors); their
+    level queries none after ``deadline`` (time.monotonic())."""
     out = []
     params = set(problem.parameters)
     for o in problem.odes:
@@ -203,7 +204,8 @@ def lyapunov_guesses(problem: Problem) -> list:
             continue
         where = f"mode {o.mode}" if o.mode else "the ODE"
         out += level_guesses(problem, V, f"Lyapunov quadratic {to_infix(V)} of {where}'s "
-                             "linearisation (A^T P + P A = -I over QQ)", "lyapunov")
+                             "linearisation (A^T P + P A = -I over QQ)", "lyapunov",
+                             deadline=deadline)
     return out
 
 
