@@ -106,7 +106,7 @@ def _solved(polys: list, variables: tuple) -> list:
     except (NotImplementedError, sympy.PolynomialError, ValueError):
         return []
     return [s for s in sols if len(s) == len(variables) and all(
-        sympy.sympify(v).is_Rational for v in s.values())]
+        sympy.sympify(v, strict=True).is_Rational for v in s.values())]
 
 
 def _model(problem: Problem, symbols: tuple, timeout_s: float) -> dict | None:
