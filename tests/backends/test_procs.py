@@ -9,6 +9,9 @@ from pathlib import Path
 # landing there is lost.  An at-fork handler that interrupts its own process is that moment.
 PROBE = r"""
 import os, signal, sys
+# Python's own Ctrl-C handler, whatever the parent left: a background job (CI run with `&`)
+# starts with SIGINT ignored, and then neither fork can see the probe's Ctrl-C at all
+signal.signal(signal.SIGINT, signal.default_int_handler)
 from stationkeep_cli.backends import procs
 armed = []
 def before():
