@@ -30,7 +30,9 @@ EXACT_STAGES = tuple(s for s in STAGES if s != "sos")    # the sos stage has its
 # over ~3 s each (the LZZ passes of the candidates that are not invariant)
 SLOW = {"stable-linear-lyapunov", "rotation-leaves-strip", "damped-irrational", "blowup",
         "rotation-first-integral",
-        "rotation-boundary", "double-well-passes"}
+        "rotation-boundary", "double-well-passes",
+        # false products: every stage runs to its end (the equilibria stage too), 6-7 s each
+        "product-and-false", "product-or-false"}
 
 
 @pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) if c.name in SLOW
