@@ -55,8 +55,9 @@ MAX_DEGREE = 120
 # LZZ's conditions (Lie chains, Groebner bases) over this many symbols or more are built in a
 # contained child killed after LZZ_BUILD_SECONDS (a 4-variable chain's bases ran 24 s in
 # check-kyx's parent, past the entry's budget, with no deadline); the search is then unknown.
-# Fewer symbols: built in this process (cheap, and the flows' memos stay)
-LZZ_CHILD_SYMBOLS = 3
+# Fewer symbols: built in this process (cheap, and the flows' memos stay; from 3 symbols the
+# forks cost benchmarks-basic 1.2 s of CPU, from 4 about 0.4 s of system time)
+LZZ_CHILD_SYMBOLS = 4
 LZZ_BUILD_SECONDS = 8.0
 
 

@@ -147,19 +147,21 @@ def test_lzz_refuting_one_conjunct_is_not_a_state_where_the_whole_set_is_left():
     assert drive(plan({x: -y, y: x}, inv), z3).proved
 
 
-def test_lzz_over_three_symbols_is_built_in_a_child_and_a_cut_off_build_is_unknown(
+def test_lzz_over_many_symbols_is_built_in_a_child_and_a_cut_off_build_is_unknown(
         run_plan, monkeypatch):
     """From LZZ_CHILD_SYMBOLS symbols on, LZZ's conditions are built in a contained child with
     a hard limit: the same verdicts as in-process (a true set proved, a false one refuted
     exactly), and a build cut off by the limit is unknown -- never proved, never 'not
     proved' as if every method had been tried."""
     from stationkeep_cli.prove import invariance
-    field = {x: x * (1 - y), y: y * (x - 1), z: 0}
-    ok = run_plan(plan(field, sympy.And(x > 0, y > 0, z > 0), method="lzz"))
-    bad = run_plan(plan(field, sympy.And(x > 0, y > 1, z > 0), method="lzz"))
+    w = sympy.Symbol("w")
+    field = {x: x * (1 - y), y: y * (x - 1), z: 0, w: 0}
+    assert len(field) >= invariance.LZZ_CHILD_SYMBOLS
+    ok = run_plan(plan(field, sympy.And(x > 0, y > 0, z > 0, w > 0), method="lzz"))
+    bad = run_plan(plan(field, sympy.And(x > 0, y > 1, z > 0, w > 0), method="lzz"))
     assert ok.proved and "lzz" in ok.rule
     assert not bad.proved and not bad.unknown
     monkeypatch.setattr(invariance, "LZZ_BUILD_SECONDS", 1e-6)
-    cut = run_plan(plan(field, sympy.And(x > 0, y > 0, z > 0), method="lzz"))
+    cut = run_plan(plan(field, sympy.And(x > 0, y > 0, z > 0, w > 0), method="lzz"))
     assert not cut.proved and cut.unknown
     assert "not built within" in cut.failure_text()
