@@ -280,7 +280,7 @@ def _flow(ode: ODE, gens: tuple):
 
 def _lzz_conditions(ode: ODE, gens: tuple, S, H) -> tuple:
     """LZZ's two conditions for ``S`` under ``H`` -> (forward, backward), or (None, why not):
-    run in a contained child (``_Search.lzz``)."""
+    in this process, or in a contained child from LZZ_CHILD_SYMBOLS on (``_Search.lzz``)."""
     from ..maths.lzz import LieChainTooLong, invariance_conditions
     try:
         return invariance_conditions(_flow(ode, gens), S, H)
@@ -400,10 +400,11 @@ class _Search:
     def lzz(self, S, H, where: str | None):
         """The two LZZ obligations for ``S`` under the domain ``H`` (None, reason when the
         conditions cannot be built)."""
-        from ..maths.lzz import LieChainTooLong, invariance_conditions
         if self.too_big:
             return None, f"degree above {MAX_DEGREE}: not tried"
-        if len(self.gens) >= LZZ_CHILD_SYMBOLS:
+        if len(self.gens) < LZZ_CHILD_SYMBOLS:
+            fwd, bwd = _lzz_conditions(self.ode, self.gens, S, H)
+        else:
             from ..backends.procs import contained_call
             answer = contained_call(_lzz_conditions, (self.ode, self.gens, S, H),
                                     LZZ_BUILD_SECONDS)
@@ -414,16 +415,8 @@ class _Search:
                 self.lzz_not_built = True
                 return None, f"its conditions were not built: {answer[1]}"
             fwd, bwd = answer[1]
-            if fwd is None:
-                return None, bwd
-        else:
-            try:
-                flow = _flow(self.ode, self.gens)
-                fwd, bwd = invariance_conditions(flow, S, H)
-            except LieChainTooLong as exc:
-                return None, str(exc)
-            except (sympy.PolynomialError, sympy.polys.polyerrors.PolificationFailed) as exc:
-                return None, f"not polynomial: {exc}"
+        if fwd is None:
+            return None, bwd
         St = self.text(S)
         mode = f"mode {self.ode.mode}" if self.ode.mode else "the ODE"
         return [self.ob("lzz", "inward", where, fwd,
