@@ -300,14 +300,11 @@ DARBOUX_SOFT_SHARE = 0.8
 def _contained_darboux(fld: dict, variables: tuple, degree: int, constants, seconds: float):
     """maths/darboux.darboux_polynomials in a contained child (backends/procs) killed after
     ``seconds``: the DarbouxResult, or None (time out, not closed, not polynomial)."""
-    import os
     from ..backends import procs
     if seconds <= 0.05:
         return None
     args = (fld, variables, degree)
     kwargs = {"constants": constants, "time_limit": DARBOUX_SOFT_SHARE * seconds}
-    if not hasattr(os, "fork"):                   # pragma: no cover - no contained child here
-        return _darboux_call(args, kwargs)
     out = procs.contained_call(_darboux_call, (args, kwargs), seconds)
     return out[1] if out[0] == "ok" else None
 

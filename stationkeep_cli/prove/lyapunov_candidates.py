@@ -21,7 +21,6 @@ invgen.py proves each candidate exactly or drops it.
 """
 from __future__ import annotations
 
-import os
 import time
 from typing import Mapping
 
@@ -93,8 +92,6 @@ def rational_equilibria(fld: Mapping, variables: tuple, seconds: float = EQUILIB
     after ``seconds``; [] when none is found in time."""
     from ..backends import procs
     polys = [sympy.expand(fld.get(x, 0)) for x in variables]
-    if not hasattr(os, "fork"):                   # pragma: no cover - no contained child here
-        return _solved(polys, variables)
     out = procs.contained_call(_solved, (polys, tuple(variables)), seconds)
     return out[1] if out[0] == "ok" else []
 
@@ -142,8 +139,7 @@ def _levels(problem: Problem, V, text: str, timeout_s: float = 2.0,
     through = [g for g in level_guesses(problem, V, text, "equilibria", timeout_s=timeout_s,
                                         deadline=deadline, signs=(1,))
                if isinstance(g.formula, sympy.LessThan)]
-    uppers = [g.formula.rhs for g in through if isinstance(g.formula, sympy.LessThan)
-              and g.formula.rhs.is_Rational]
+    uppers = [g.formula.rhs for g in through if g.formula.rhs.is_Rational]
     between, under = [], []
     for m in unsafe_levels(problem, V, timeout_s, deadline):
         if not m.is_Rational or m <= 0:
