@@ -80,7 +80,7 @@ from ..spec.formula import to_infix
 from .reciprocals import has_division
 
 __all__ = ["PolynomialAbstraction", "AbstractedTerm", "NotAbstracted", "abstracted_plan",
-           "abstracted_outcome", "imported_functions"]
+           "abstracted_outcome", "imported_functions", "conjuncts"]
 
 
 class NotAbstracted(Unsupported):
@@ -404,12 +404,12 @@ class PolynomialAbstraction:
         every state of a run is one of these, so ``rho`` is defined, and differentiable,
         along every run (one ODE: the precondition with the domain, outside which no run
         starts)."""
-        start = hypotheses if loop else hypotheses + list(_conjuncts(modes[0].domain))
+        start = hypotheses if loop else hypotheses + list(conjuncts(modes[0].domain))
         out = [self.premise(t, start, sympy.Gt, "init")]
         constant = [h for h in hypotheses if h.free_symbols and not h.free_symbols & original]
         for m in modes:
             if self.derivative(t, m, original) != 0:
-                out.append(self.premise(t, constant + _conjuncts(m.domain), sympy.Gt, m.name))
+                out.append(self.premise(t, constant + conjuncts(m.domain), sympy.Gt, m.name))
         return out
 
     def with_facts(self, candidates: list) -> list:
@@ -479,7 +479,8 @@ def _assuming(facts, problem):
     return Connective("->", (facts, problem))
 
 
-def _conjuncts(f) -> list:
+def conjuncts(f) -> list:
+    """The conjuncts of a sympy formula's top ``And`` ([] for true)."""
     if f is sympy.true:
         return []
     return list(f.args) if isinstance(f, sympy.And) else [f]

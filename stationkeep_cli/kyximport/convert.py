@@ -71,6 +71,7 @@ from ..spec.formula import to_infix
 from ..kyx.eliminate import eliminate_min_max_abs, term_cases
 from ..kyx.to_sympy import definitions_table, dl_name, formula_to_sympy, lattice, term_to_sympy
 from .abstraction import NotAbstracted, PolynomialAbstraction, imported_functions
+from .abstraction import conjuncts as _conjuncts
 from .reciprocals import Reciprocals, has_division, rescaled_field
 
 __all__ = ["Mode", "Candidate", "Imported", "Skipped", "convert_entry", "convert_archive",
@@ -242,14 +243,6 @@ def _ast_conjuncts(f) -> list:
     one conjunct does not taint the others, see _Translator.divided)."""
     if isinstance(f, A.BinaryFormula) and f.op == "&":
         return _ast_conjuncts(f.left) + _ast_conjuncts(f.right)
-    return [f]
-
-
-def _conjuncts(f) -> list:
-    if f is sympy.true:
-        return []
-    if isinstance(f, sympy.And):
-        return list(f.args)
     return [f]
 
 
@@ -1186,7 +1179,8 @@ def convert_box_entry(entry: A.Entry, *, index: int = 0, file: str | None = None
     blocks = _definition_blocks(entry, shared)
     tr = _Translator(_symbol_table(entry, blocks), definitions_table(shared, entry.definitions))
     progs = _program_definitions(blocks)
-    tr.abstraction = PolynomialAbstraction(tr.table, _ast_bound(entry.problem, set(), progs),
+    bound = _ast_bound(entry.problem, set(), progs)
+    tr.abstraction = PolynomialAbstraction(tr.table, bound,
                                            constant_only=True,   # roots of constants
                                            functions=imported_functions(blocks))
     reader = _DLReader(tr, progs)
@@ -1202,7 +1196,6 @@ def convert_box_entry(entry: A.Entry, *, index: int = 0, file: str | None = None
     if tr.abstraction.terms:
         problem, refutable, note = tr.abstraction.box_problem(problem, refutable)
         notes.append(note)
-    bound = _ast_bound(entry.problem, set(), progs)
     _definitions_read_no_changed_variable(tr.defs, bound)
     pre = _top_precondition(problem)
     signs = _known_signs(pre, {tr.table[n].name for n in bound if n in tr.table})

@@ -370,9 +370,7 @@ def _search_again(known: tuple, t: Task) -> dict:
     new = t.args[2]
 
     def renamed(text):
-        return text if not isinstance(text, str) else \
-            (new + text[len(old):] if text.startswith(old + "/") else text).replace(
-                old + "/", new + "/")
+        return text.replace(old + "/", new + "/") if isinstance(text, str) else text
     return {**out, "unknown_seconds": 0.0,
             "left_at": None if out["left_at"] is None else
             (renamed(out["left_at"][0]), out["left_at"][1]),

@@ -78,13 +78,12 @@ def _discharge(ob: Obligation, backend: str, timeout: float) -> Result:
     if known is not None:
         return replace(known, obligation_id=ob.id, seconds=0.0, cached=True)
     r = exactly_true(ob, expand=True)
-    left = timeout
     if r is None and backend == "z3":
-        r, left = _z3_with_boxes(ob, timeout)
+        r = _z3_with_boxes(ob, timeout)
     elif r is None:
         r = _simplified_true(ob)
     if r is None:
-        r = combine(ob, [b.check(ob, left) for b in _backends(backend)])
+        r = combine(ob, [b.check(ob, timeout) for b in _backends(backend)])
     if r.verdict in (Verdict.PROVED, Verdict.REFUTED):
         if len(_DECIDED) >= MEMO_MAX:
             _DECIDED.clear()
@@ -104,10 +103,10 @@ def _z3_stage(stages: str):
     return b
 
 
-def _z3_with_boxes(ob: Obligation, timeout: float) -> tuple:
+def _z3_with_boxes(ob: Obligation, timeout: float) -> Result:
     """z3's short first attempt; then exact simplification (``_simplified_true``) and, as the
-    decider does (auto, z3), exact interval branch and prune on bounded parts; then the rest
-    of z3: (a Result, or None when none answered; the time left for the rest).  z3's first
+    decider does (auto, z3), exact interval branch and prune on bounded parts, each with what
+    is left of ``timeout``; then the rest of z3 (which always answers).  z3's first
     attempt answers about nine tenths of the premises of basic+essential in a few ms, where
     the boxes proved 11 of 163 and cost 2 ms each, and the simplification 17 of 191 at
     0.6 ms each; they are for what z3 does not answer at once (a z3 answer is sound in any
@@ -116,18 +115,19 @@ def _z3_with_boxes(ob: Obligation, timeout: float) -> tuple:
     start = time.monotonic()
     quick = _z3_stage("quick").check(ob, timeout)
     if quick.verdict in (Verdict.PROVED, Verdict.REFUTED):
-        return quick, timeout
+        return quick
     r = _simplified_true(ob)
     if r is not None:
-        return r, timeout
-    r = proved_on_boxes(ob, timeout, _SIMPLIFIER[0] if _SIMPLIFIER else None)
-    # z3 gets what is left of the limit (the task is killed at limit + grace)
-    left = max(timeout - (time.monotonic() - start), 0.05)
+        return r
+
+    def left() -> float:          # the task is killed at limit + grace
+        return max(timeout - (time.monotonic() - start), 0.05)
+    r = proved_on_boxes(ob, left(), _SIMPLIFIER[0] if _SIMPLIFIER else None)
     if r is None and quick.verdict is Verdict.ERROR:
         r = quick       # a model that does not falsify it, and no exact proof: as before
     if r is None:
-        r = _z3_stage("full").check(ob, left)
-    return r, left
+        r = _z3_stage("full").check(ob, left())
+    return r
 
 
 def _simplified_true(ob: Obligation) -> Result | None:
