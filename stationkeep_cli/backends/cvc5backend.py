@@ -75,8 +75,7 @@ def _mul(tm, terms):
 
 def to_cvc5(f, tm, table: dict):
     """sympy term/formula -> cvc5 term of the TermManager ``tm``; ``table`` maps symbols to cvc5
-    constants (filled as it goes)."""
-    _load()
+    constants (filled as it goes); the bindings are loaded (a TermManager exists)."""
     conv = lambda x: to_cvc5(x, tm, table)  # noqa: E731
     if f is sympy.true:
         return tm.mkTrue()

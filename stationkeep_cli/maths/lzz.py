@@ -37,7 +37,6 @@ procedure for real arithmetic (z3's nlsat, cvc5, QEPCAD) decides.
 """
 from __future__ import annotations
 
-import functools
 from typing import Mapping, Sequence
 
 import sympy
@@ -53,9 +52,6 @@ __all__ = ["Flow", "LieChainTooLong", "integral_field", "leaves_at_once", "invar
            "invariance_formula", "exit_conditions", "is_invariant_ideal", "darboux_cofactor_in"]
 
 
-# atoms_nnf kept per formula (a pure function of it; the conditions below normalise the same
-# sets again and again)
-_nnf = functools.lru_cache(maxsize=2048)(atoms_nnf)
 
 
 class LieChainTooLong(RuntimeError):
@@ -273,7 +269,7 @@ class Flow:
         ``known``: keys (``strict_key``) of strict comparisons that hold wherever the result is
         used (conjuncts of the same implication's antecedent); a strict comparison holds on a
         whole interval (0, delta) by continuity, so its In_f is ``true`` there (exact)."""
-        return self._inward(_nnf(formula), known)
+        return self._inward(atoms_nnf(formula), known)
 
     def _inward(self, f, known=frozenset()):
         if f in (sympy.true, sympy.false):
@@ -379,7 +375,7 @@ def darboux_cofactor_in(p, field, gens):
 
 
 def _conjuncts(f) -> list:
-    f = _nnf(f)
+    f = atoms_nnf(f)
     if f is sympy.true:
         return []
     return list(f.args) if isinstance(f, sympy.And) else [f]
@@ -396,8 +392,8 @@ def invariance_conditions(flow: Flow, S: Boolean, domain: Boolean = sympy.true):
     conjunct of the same antecedent is ``true`` (continuity)."""
     back = flow.reversed()
     W = flow.ideal_facts()
-    S_nnf = _nnf(S)
-    H = _nnf(domain)
+    S_nnf = atoms_nnf(S)
+    H = atoms_nnf(domain)
     conj = _conjuncts(S_nnf)
     if conj and all(isinstance(a, sympy.core.relational.Relational) for a in conj):
         open_part = [a for a in conj if a.rel_op in (">", "<", "!=")]
@@ -435,15 +431,15 @@ def exit_conditions(flow: Flow, S: Boolean, target: Boolean, domain: Boolean):
     Both carry the invariant ideal's equations in the antecedent (see the module doc)."""
     back = flow.reversed()
     W = flow.ideal_facts()
-    S_nnf = _nnf(S)
-    XT = _nnf(target)
-    H = _nnf(domain)
+    S_nnf = atoms_nnf(S)
+    XT = atoms_nnf(target)
+    H = atoms_nnf(domain)
     # a closed conjunct of H that is a closed conjunct of S follows from In_{-f}(S)
     closed_S = {_closed_key(a) for a in _conjuncts(S_nnf)} - {None}
     H_rest = sympy.And(*[a for a in _conjuncts(H) if _closed_key(a) not in closed_S]) \
         if _conjuncts(H) else H
     reached = sympy.Implies(sympy.And(W, XT, back.inward(S_nnf, _known(XT))), H_rest)
-    not_XT = _nnf(sympy.Not(XT))
+    not_XT = atoms_nnf(sympy.Not(XT))
     k = _known(S_nnf, not_XT)
     entered = sympy.Implies(sympy.And(W, S_nnf, not_XT, flow.inward(XT, k)), flow.inward(H, k))
     return reached, entered

@@ -189,7 +189,6 @@ class _Search:
         self._integrals: list = []
         self._polys: dict = {}
         self.sign_checks = 0
-        self._gb: dict = {}
         self._nf: dict = {}               # (variable order, expression) -> normal form
         self._lie: dict = {}              # polynomial -> its Lie derivative
         self._values: dict = {}           # coefficient -> its value (value, kept)
