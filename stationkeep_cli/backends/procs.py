@@ -29,7 +29,8 @@ import time
 from contextlib import contextmanager
 
 __all__ = ["become_subreaper", "descendants", "kill_tree", "kill_descendants", "Child",
-           "contained_call", "await_child", "reap", "deferred_interrupts", "fork"]
+           "contained_call", "bounded_call", "await_child", "reap", "deferred_interrupts",
+           "fork"]
 
 PR_SET_CHILD_SUBREAPER = 36
 
@@ -284,6 +285,51 @@ def contained_call(fn, args: tuple, timeout_s: float):
     """("ok", value) | ("timeout",) | ("exc", message): ``fn(*args)`` in a contained child that is
     killed (with everything it started) at ``timeout_s`` or when the answer is in."""
     return await_child(Child(fn, *args), timeout_s)
+
+
+class _Overtime(BaseException):
+    """Raised by ``bounded_call``'s timer (a BaseException: no ``except Exception`` of the
+    interrupted code swallows it)."""
+
+
+def bounded_call(fn, args: tuple, timeout_s: float):
+    """``contained_call``'s answer, computed in this process when it can be stopped here: in
+    the main thread, with no other use of SIGALRM or of the real-time interval timer, ``fn``
+    runs under that timer and is interrupted (``_Overtime``) at ``timeout_s``; elsewhere it
+    runs in a contained child.
+
+    For pure-Python work that cannot keep a deadline itself (a sympy Groebner basis) and
+    usually ends in milliseconds: a fork costs several milliseconds of system time, more than
+    such a call.  ``fn`` must leave nothing half-done when interrupted between any two
+    bytecodes (memo entries written only once computed), and must not start processes or
+    threads.  A Ctrl-C is raised as usual; any other exception comes back as ("exc", why)."""
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGALRM) not in (signal.SIG_DFL, None) \
+            or signal.getitimer(signal.ITIMER_REAL)[0] > 0:
+        return contained_call(fn, args, timeout_s)
+    armed = [True]
+
+    def overtime(signum, frame):
+        if armed[0]:
+            raise _Overtime
+
+    old = signal.signal(signal.SIGALRM, overtime)
+    try:
+        try:
+            signal.setitimer(signal.ITIMER_REAL, max(timeout_s, 1e-3))
+            try:
+                answer = ("ok", fn(*args))
+            except Exception as exc:  # noqa: BLE001 - reported like a child's failure
+                answer = ("exc", f"{type(exc).__name__}: {exc}")
+            finally:
+                armed[0] = False       # from here a late tick does nothing
+        except _Overtime:              # also a tick that lands in the handler above
+            answer = ("timeout",)
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+    finally:
+        signal.signal(signal.SIGALRM, old)
+    return answer
 
 
 def await_child(child: Child, timeout_s: float):

@@ -52,11 +52,12 @@ RULE_KINDS = {"dW": "domain", "dI": "di-step", "dbx": "darboux", "barrier": "bar
 _PREMISE = {"dW": "domain", "dI": "step", "dbx": "cofactor", "barrier": "boundary"}
 # beyond this total degree, rules that expand derivatives are not tried (never a verdict)
 MAX_DEGREE = 120
-# LZZ's conditions (Lie chains, Groebner bases) over this many symbols or more are built in a
-# contained child killed after LZZ_BUILD_SECONDS (a 4-variable chain's bases ran 24 s in
-# check-kyx's parent, past the entry's budget, with no deadline); the search is then unknown.
-# Fewer symbols: built in this process (cheap, and the flows' memos stay; from 3 symbols the
-# forks cost benchmarks-basic 1.2 s of CPU, from 4 about 0.4 s of system time)
+# LZZ's conditions (Lie chains, Groebner bases) over this many symbols or more are built under
+# a hard limit of LZZ_BUILD_SECONDS (a 4-variable chain's bases ran 24 s in check-kyx's parent,
+# past the entry's budget, with no deadline); the search is then unknown.  procs.bounded_call:
+# in this process under a timer where it can be (a fork per build, as before, cost
+# benchmarks-basic about 0.4 s of system time; its 26 builds take 0.1 s), else in a contained
+# child.  Fewer symbols: built in this process with no limit (cheap)
 LZZ_CHILD_SYMBOLS = 4
 LZZ_BUILD_SECONDS = 8.0
 
@@ -280,7 +281,7 @@ def _flow(ode: ODE, gens: tuple):
 
 def _lzz_conditions(ode: ODE, gens: tuple, S, H) -> tuple:
     """LZZ's two conditions for ``S`` under ``H`` -> (forward, backward), or (None, why not):
-    in this process, or in a contained child from LZZ_CHILD_SYMBOLS on (``_Search.lzz``)."""
+    in this process, from LZZ_CHILD_SYMBOLS on under a hard limit (``_Search.lzz``)."""
     from ..maths.lzz import LieChainTooLong, invariance_conditions
     try:
         return invariance_conditions(_flow(ode, gens), S, H)
@@ -405,9 +406,9 @@ class _Search:
         if len(self.gens) < LZZ_CHILD_SYMBOLS:
             fwd, bwd = _lzz_conditions(self.ode, self.gens, S, H)
         else:
-            from ..backends.procs import contained_call
-            answer = contained_call(_lzz_conditions, (self.ode, self.gens, S, H),
-                                    LZZ_BUILD_SECONDS)
+            from ..backends.procs import bounded_call
+            answer = bounded_call(_lzz_conditions, (self.ode, self.gens, S, H),
+                                  LZZ_BUILD_SECONDS)
             if answer[0] == "timeout":
                 self.lzz_not_built = True
                 return None, f"its conditions were not built within {LZZ_BUILD_SECONDS:g} s"

@@ -1,9 +1,16 @@
-"""Contained children (backends/procs.py): a Ctrl-C that lands while a child is forked."""
+"""Contained children (backends/procs.py): a Ctrl-C that lands while a child is forked, and
+``bounded_call``'s limit in this process."""
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
+
+from stationkeep_cli.backends import procs
 
 # CPython runs Python at-fork handlers around os.fork() and swallows what they raise: a Ctrl-C
 # landing there is lost.  An at-fork handler that interrupts its own process is that moment.
@@ -45,3 +52,54 @@ def test_a_ctrl_c_during_a_fork_is_raised_after_it_not_lost():
     # procs.fork raises it once the fork is done, and kills the child its caller never saw
     assert "procs.fork raised" in lines, r.stdout + r.stderr
     assert "children left []" in lines, r.stdout
+
+
+# -- bounded_call: in this process under a timer, else in a contained child -------------------
+def _pid_and(x):
+    return os.getpid(), x * 2
+
+
+def _spin(seconds):
+    end = time.monotonic() + seconds
+    n = 0
+    while time.monotonic() < end:      # pure Python: interruptible between bytecodes
+        n += 1
+    return n
+
+
+def _fails():
+    raise ValueError("no basis")
+
+
+def test_bounded_call_answers_in_this_process_and_leaves_no_timer():
+    before = signal.getsignal(signal.SIGALRM)
+    assert procs.bounded_call(_pid_and, (21,), 5.0) == ("ok", (os.getpid(), 42))
+    assert signal.getsignal(signal.SIGALRM) is before
+    assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
+    assert procs.bounded_call(_fails, (), 5.0) == ("exc", "ValueError: no basis")
+
+
+def test_bounded_call_stops_a_call_past_its_limit():
+    t0 = time.monotonic()
+    assert procs.bounded_call(_spin, (30.0,), 0.2) == ("timeout",)
+    assert time.monotonic() - t0 < 5.0
+    assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
+    # a late tick cannot reach later code: the handler is the old one again
+    assert signal.getsignal(signal.SIGALRM) in (signal.SIG_DFL, None)
+    assert procs.bounded_call(_spin, (0.01,), 5.0)[0] == "ok"
+
+
+def test_bounded_call_outside_the_main_thread_or_beside_a_timer_uses_a_child():
+    out = []
+    th = threading.Thread(target=lambda: out.append(procs.bounded_call(_pid_and, (1,), 5.0)))
+    th.start()
+    th.join(30)
+    assert out and out[0][0] == "ok" and out[0][1][0] != os.getpid()
+    old = signal.signal(signal.SIGALRM, lambda *a: None)      # someone else's SIGALRM
+    try:
+        kind, (pid, _) = procs.bounded_call(_pid_and, (1,), 5.0)
+        assert kind == "ok" and pid != os.getpid()
+        # and its timer is not touched; a child past its limit is killed
+        assert procs.bounded_call(_spin, (30.0,), 0.2) == ("timeout",)
+    finally:
+        signal.signal(signal.SIGALRM, old)
