@@ -1295,7 +1295,11 @@ class Decider:
         if backend not in CHOICES:
             raise ValueError(f"unknown backend '{backend}' (expected one of: "
                              f"{', '.join(CHOICES)})")
-        installed = [n for n in REGISTRY if REGISTRY[n]().available()]
+        # one backend asked for: only it is looked for (cvc5's bindings cost 30-70 ms to load,
+        # in every worker of a check-kyx run that decides with z3 alone)
+        looked = list(REGISTRY) if backend in ("auto", "all") else \
+            [n for n in REGISTRY if n == backend]
+        installed = [n for n in looked if REGISTRY[n]().available()]
         only = os.environ.get("SKVERIFY_BACKENDS")
         wanted = [w.strip() for w in only.split(",") if w.strip()] if only else list(REGISTRY)
         if backend in ("auto", "all"):
