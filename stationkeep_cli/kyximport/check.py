@@ -290,8 +290,10 @@ class _Planner:
         chain = tuple(mode.cuts) + tuple(cand.parts) if imp.loop else tuple(cand.parts)
         S = sympy.And(*chain)
         name = f"{mode.name}/step"
-        ode = ODE(field=dict(mode.field), domain=mode.domain, context=self.C,
-                  gens=tuple(self.gens), mode=mode.name)
+        # the pinned parameters (convert.py: substituted, in their conjunct u = c alone) are no
+        # dimension of the problem: not in the ring of its Lie derivatives and LZZ conditions
+        ode = ODE(field=dict(mode.field), domain=mode.domain,
+                  context=imp.without_pins(self.C), gens=imp.ring, mode=mode.name)
         prov = Provenance("kyx", lemma=imp.spec_name, premise=name, mode=mode.name)
         budget = min(INVARIANCE_BUDGET * limit, max(limit, self.left()))
         task = Task("stationkeep_cli.kyximport.tasks:invariance",

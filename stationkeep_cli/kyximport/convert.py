@@ -139,6 +139,9 @@ class Imported:
     # check-kyx then never reports "false"
     over_approximates: str = ""
     abstracted: tuple = ()      # its abstraction.AbstractedTerm (for counterexamples)
+    # parameters pinned by a conjunct u = c of pre and substituted everywhere else (they occur
+    # in that conjunct alone: constants, not dimensions of the problem) -> c
+    pinned: dict = field(default_factory=dict)
 
     @property
     def zero_start(self) -> Boolean:
@@ -154,6 +157,20 @@ class Imported:
     @property
     def symbols(self) -> tuple:
         return self.state + self.params
+
+    @property
+    def ring(self) -> tuple:
+        """The symbols of the problem's polynomial ring: without the pinned parameters."""
+        return tuple(s for s in self.symbols if s not in self.pinned)
+
+    def without_pins(self, f) -> Boolean:
+        """``f`` without its conjuncts over pinned parameters only (their ``u = c``): where u
+        occurs nowhere else, an equivalent hypothesis (u = c is satisfiable)."""
+        if not self.pinned:
+            return f
+        pinned = set(self.pinned)
+        return sympy.And(*[h for h in sympy.And.make_args(f)
+                           if not (h.free_symbols and h.free_symbols <= pinned)])
 
     @property
     def given_candidates(self) -> list:
@@ -741,6 +758,8 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
     if loop:
         candidates = tr.abstraction.with_facts(candidates)
     state_set = set(state)
+    pre, post, modes, candidates, pinned = _substituted_pins(pre, post, modes, candidates,
+                                                             state_set | bound)
     params = _parameters(pre, post, modes, candidates, state_set)
     facts = _parameter_facts(pre, state_set)
     used_interpreted = sorted(interpreted & set(tr.table))
@@ -755,16 +774,48 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
                     notes=notes, dl_names=dl_names, premises=premises,
                     abstraction="; ".join(t.text() for t in tr.abstraction.terms.values()),
                     over_approximates=tr.abstraction.over_approximation(),
-                    abstracted=tuple(tr.abstraction.terms.values()))
+                    abstracted=tuple(tr.abstraction.terms.values()), pinned=pinned)
 
 
-def _pinned(conjuncts: list, state: set) -> dict:
-    """Parameter -> the non-zero number a conjunct ``p = c`` (either way round) pins it to."""
+def _substituted_pins(pre, post, modes: tuple, candidates: list, changed: set) -> tuple:
+    """The problem with every parameter that a conjunct ``u = c`` of ``pre`` pins to a rational
+    (and the program does not change) replaced by ``c`` everywhere but in its own conjunct --
+    an equivalence (the hypothesis stays; u is constant).  Returns (pre, post, modes,
+    candidates, pinned): ``pinned`` maps the parameters left in their conjuncts alone (then
+    they are constants, not dimensions of the problem) to their values."""
+    parts = list(_conjuncts(pre))
+    pins = _pinned(parts, changed, nonzero=False)
+    if not pins:
+        return pre, post, modes, candidates, {}
+    parts = [h if _is_pin(h, pins) else h.xreplace(pins) for h in parts]
+    sub = [h for h in parts if not _is_pin(h, pins)]
+    new_pre = lattice(sympy.And, tuple(parts))
+    post = post.xreplace(pins)
+    modes = tuple(dataclasses.replace(
+        m, field={x: sympy.expand(e.xreplace(pins)) for x, e in m.field.items()},
+        domain=m.domain.xreplace(pins), guards=tuple(g.xreplace(pins) for g in m.guards),
+        after=tuple(g.xreplace(pins) for g in m.after),
+        cuts=tuple(c.xreplace(pins) for c in m.cuts)) for m in modes)
+    candidates = [dataclasses.replace(c, parts=tuple(p.xreplace(pins) for p in c.parts))
+                  for c in candidates]
+    elsewhere = set(_parameters(lattice(sympy.And, tuple(sub)), post, modes, candidates, set()))
+    pinned = {u: c for u, c in pins.items() if u not in elsewhere}
+    return new_pre, post, modes, candidates, pinned
+
+
+def _is_pin(h, pins: dict) -> bool:
+    return isinstance(h, sympy.Eq) and any(
+        a in pins and b == pins[a] for a, b in ((h.lhs, h.rhs), (h.rhs, h.lhs)))
+
+
+def _pinned(conjuncts: list, state: set, nonzero: bool = True) -> dict:
+    """Parameter -> the (``nonzero``: non-zero) number a conjunct ``p = c`` (either way round)
+    pins it to."""
     out = {}
     for h in conjuncts:
         if isinstance(h, sympy.Eq):
             for a, b in ((h.lhs, h.rhs), (h.rhs, h.lhs)):
-                if a.is_Symbol and a not in state and b.is_Rational and b != 0:
+                if a.is_Symbol and a not in state and b.is_Rational and (b != 0 or not nonzero):
                     out[a] = b
     return out
 

@@ -80,6 +80,9 @@ MAX_LZZ_VARIABLES = 4
 # the queries that suggest the levels of the first integrals over init: at most this many
 # seconds in all (then only the levels that init fixes)
 INTEGRAL_LEVEL_SECONDS = 4.0
+# the SOS barrier programs (stage sos) run in a contained child killed after at most this many
+# seconds (and no later than the generator's deadline)
+SOS_SECONDS = 12.0
 # a problem of independent parts (components.py): the parts' generations together may use this
 # share of the time left (the rest: the stages on the whole problem)
 PARTS_SHARE = 0.6
@@ -187,12 +190,17 @@ class _Generation:
         if stage == "equilibria":
             return equilibria_guesses(P, self.deadline)
         if stage == "sos":
-            from .sos_barrier import sos_available, sos_guesses
+            from .sos_barrier import contained_sos_guesses, sos_available
             if not sos_available():
                 self.out.notes.append("stage sos skipped: cvxpy is not installed "
                                       "(pip install 'skverify[sos]')")
                 return []
-            return sos_guesses(P)
+            seconds = SOS_SECONDS if self.deadline is None else \
+                min(SOS_SECONDS, max(0.0, self.deadline - time.monotonic()))
+            guesses, note = contained_sos_guesses(P, seconds)
+            if note:
+                self.out.notes.append(note)
+            return guesses
         raise ValueError(stage)  # pragma: no cover
 
     def fresh(self, guesses: list) -> list:

@@ -21,15 +21,21 @@ for lambda in (0, 1); then B <= 0 is invariant (Gronwall) and implies post.
 from __future__ import annotations
 
 import itertools
+import time
+from math import comb
 
 import sympy
 
 from ..maths.lie import atoms_nnf, lie_derivative
 from .invariant_candidates import Guess, Problem, rounded_polynomial
 
-__all__ = ["sos_available", "sos_guesses"]
+__all__ = ["sos_available", "sos_guesses", "contained_sos_guesses"]
 
-MAX_VARIABLES = 4
+# state variables and parameters together (the parameters: variables with zero derivative)
+MAX_VARIABLES = 9
+# the largest Gram matrix (rows) of a program: a degree whose flow condition needs more is
+# skipped (84: degree 6 in 6 variables; 8 variables at degree 4: 45)
+MAX_GRAM = 90
 
 
 def sos_available() -> bool:
@@ -41,8 +47,15 @@ def sos_available() -> bool:
 
 
 def _monomials(n: int, d: int) -> list:
-    return [m for k in range(d + 1) for m in itertools.product(range(k + 1), repeat=n)
-            if sum(m) == k]
+    """The exponent tuples of the monomials of degree <= d in n variables, by degree."""
+    def of_degree(k: int, n: int):
+        if n == 1:
+            yield (k,)
+            return
+        for first in range(k, -1, -1):
+            for rest in of_degree(k - first, n - 1):
+                yield (first,) + rest
+    return [m for k in range(d + 1) for m in of_degree(k, n)] if n else [()]
 
 
 def _atoms(f) -> tuple | None:
@@ -62,14 +75,29 @@ def _atoms(f) -> tuple | None:
     return ineq, eqs
 
 
+_ONE = None      # the key of the constant part of a linear form
+
+
+def _plus(out: dict, m: tuple, form: dict, scale: float = 1.0) -> None:
+    """``out[m] += scale * form`` (linear forms: column -> coefficient, _ONE the constant)."""
+    row = out.setdefault(m, {})
+    for k, v in form.items():
+        row[k] = row.get(k, 0.0) + scale * v
+
+
 class _Program:
-    """One SOS feasibility program over polynomials in ``xs`` (coefficient dicts)."""
+    """One SOS feasibility program over polynomials in ``xs``.  A polynomial is a dict
+    monomial -> linear form over the program's unknowns (column -> float, ``_ONE`` the
+    constant); the unknowns are the coefficients of free polynomials and the entries of Gram
+    matrices (PSD).  The equations are assembled into one sparse system ``A z = b`` (cvxpy
+    builds it in milliseconds; one scalar expression per coefficient took minutes at 6
+    variables)."""
 
     def __init__(self, xs: tuple):
-        import cvxpy as cp
-        self.cp = cp
         self.xs = xs
-        self.constraints: list = []
+        self.columns = 0
+        self.blocks: list = []           # ("free", first column, size) | ("gram", first, side)
+        self.rows: list = []             # linear forms that must vanish
 
     def known(self, p) -> dict:
         poly = sympy.Poly(sympy.expand(p), *self.xs)
@@ -77,41 +105,50 @@ class _Program:
 
     def free(self, d: int) -> dict:
         mons = _monomials(len(self.xs), d)
-        v = self.cp.Variable(len(mons))
-        return {m: v[i] for i, m in enumerate(mons)}
+        first = self.columns
+        self.columns += len(mons)
+        self.blocks.append(("free", first, len(mons)))
+        return {m: {first + i: 1.0} for i, m in enumerate(mons)}
 
     def sos(self, d: int) -> dict:
         """A sum of squares of degree <= d (Gram matrix, PSD)."""
         half = _monomials(len(self.xs), d // 2)
-        Q = self.cp.Variable((len(half), len(half)), PSD=True)
+        k = len(half)
+        first = self.columns
+        self.columns += k * k
+        self.blocks.append(("gram", first, k))
         out: dict = {}
         for i, a in enumerate(half):
             for j, b in enumerate(half):
                 m = tuple(x + y for x, y in zip(a, b))
-                out[m] = out.get(m, 0) + Q[i, j]
+                _plus(out, m, {first + i + j * k: 1.0})       # column-major, as cp.vec
         return out
 
     @staticmethod
     def times(known: dict, unknown: dict) -> dict:
         out: dict = {}
         for a, c in known.items():
-            for b, v in unknown.items():
-                m = tuple(x + y for x, y in zip(a, b))
-                out[m] = out.get(m, 0) + c * v
+            for b, form in unknown.items():
+                _plus(out, tuple(x + y for x, y in zip(a, b)), form, c)
         return out
 
     @staticmethod
-    def add(*polys) -> dict:
+    def add(*polys, scales: tuple = ()) -> dict:
         out: dict = {}
-        for p in polys:
-            for m, v in p.items():
-                out[m] = out.get(m, 0) + v
+        for n, p in enumerate(polys):
+            c = scales[n] if n < len(scales) else 1.0
+            for m, form in p.items():
+                _plus(out, m, form, c)
         return out
+
+    @staticmethod
+    def constant(m: tuple, c: float) -> dict:
+        return {m: {_ONE: c}}
 
     def is_sos(self, p: dict, d: int) -> None:
         s = self.sos(d)
-        for m in set(p) | set(s):
-            self.constraints.append(p.get(m, 0) == s.get(m, 0))
+        diff = self.add(p, s, scales=(1.0, -1.0))
+        self.rows += [form for form in diff.values() if form]
 
     def multiplied(self, atoms: tuple, d: int) -> dict:
         """sum sigma_i g_i + sum t_j e_j of degree <= d."""
@@ -127,80 +164,157 @@ class _Program:
                 parts.append(self.times(self.known(e), self.free(d - k)))
         return self.add(*parts)
 
+    def solve(self):
+        """The value of every column (a numpy vector) or None when infeasible."""
+        import warnings
+
+        import cvxpy as cp
+        import numpy as np
+        from scipy.sparse import coo_matrix
+        parts, grams = [], []
+        for kind, first, size in self.blocks:
+            if kind == "free":
+                parts.append(cp.Variable(size))
+            else:
+                Q = cp.Variable((size, size), PSD=True)
+                grams.append(Q)
+                parts.append(cp.vec(Q, order="F"))
+        z = cp.hstack(parts)
+        r, c, v, b = [], [], [], np.zeros(len(self.rows))
+        for n, form in enumerate(self.rows):
+            for k, x in form.items():
+                if k is _ONE:
+                    b[n] -= x
+                elif x:
+                    r.append(n)
+                    c.append(k)
+                    v.append(x)
+        A = coo_matrix((v, (r, c)), shape=(len(self.rows), self.columns)).tocsr()
+        problem = cp.Problem(cp.Minimize(0), [A @ z == b])
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")       # "inaccurate": the exact check decides
+                problem.solve(solver=cp.CLARABEL)
+        except (cp.error.SolverError, ValueError):
+            return None
+        if problem.status not in ("optimal", "optimal_inaccurate") or z.value is None:
+            return None
+        return z.value
+
 
 def _certificate(problem: Problem, xs: tuple, d: int, lam: int, sets: tuple):
     """B's float coefficients (monomial -> float) or None when the program is infeasible."""
     init, domains, unsafe = sets
     prog = _Program(xs)
-    cp = prog.cp
     B = prog.free(d)
-    neg = {m: -v for m, v in B.items()}
-    dd = d + max(1, max(sympy.Poly(sympy.sympify(v, strict=True), *xs).total_degree()
-                        for o in problem.odes for v in o.field.values()) - 1)
-    dd += dd % 2
-    prog.is_sos(prog.add(neg, {m: -v for m, v in prog.multiplied(init, d).items()}), d)
+    zero = (0,) * len(xs)
+    prog.is_sos(prog.add(B, prog.multiplied(init, d), scales=(-1.0, -1.0)), d)
     for u in unsafe:
         for dom in domains:
             rest = prog.multiplied(([u] + list(dom[0]), dom[1]), d)
-            prog.is_sos(prog.add(B, {(0,) * len(xs): -1},
-                                 {m: -v for m, v in rest.items()}), d)
+            prog.is_sos(prog.add(B, prog.constant(zero, -1.0), rest, scales=(1, 1, -1)), d)
+    dd = _flow_degree(problem, xs, d)
     for o, dom in zip(problem.odes, domains):
-        lie = {}
-        for m, v in B.items():
+        lie: dict = {}
+        for m, form in B.items():
+            if m == zero:
+                continue
             mono = sympy.Mul(*[x ** k for x, k in zip(xs, m)])
-            for mm, c in prog.known(lie_derivative(mono, o.field)).items() if m != (0,) * len(xs) \
-                    else ():
-                lie[mm] = lie.get(mm, 0) + c * v
-        flow = prog.add({m: lam * v for m, v in B.items()}, {m: -v for m, v in lie.items()},
-                        {m: -v for m, v in prog.multiplied(dom, dd).items()})
+            for mm, c in prog.known(lie_derivative(mono, o.field)).items():
+                _plus(lie, mm, form, c)
+        flow = prog.add(B, lie, prog.multiplied(dom, dd), scales=(lam, -1.0, -1.0))
         prog.is_sos(flow, dd)
-    problem_ = cp.Problem(cp.Minimize(0), prog.constraints)
-    import warnings
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")       # "inaccurate": the exact check decides
-            problem_.solve(solver=cp.CLARABEL)
-    except (cp.error.SolverError, ValueError):
+    z = prog.solve()
+    if z is None:
         return None
-    if problem_.status not in ("optimal", "optimal_inaccurate"):
-        return None
-    return {m: float(v.value) for m, v in B.items() if abs(float(v.value)) > 1e-7}
+    out = {}
+    for m, form in B.items():
+        (k,) = form
+        if abs(float(z[k])) > 1e-7:
+            out[m] = float(z[k])
+    return out
 
 
-def sos_guesses(problem: Problem, degrees: tuple = (2, 4)) -> list:
+def _gram_size(n: int, d: int) -> int:
+    """The side of the Gram matrix of an SOS of degree ``d`` in ``n`` variables."""
+    return comb(n + d // 2, d // 2)
+
+
+def _flow_degree(problem: Problem, xs: tuple, d: int) -> int:
+    """The (even) degree of the flow condition for B of degree ``d``."""
+    dd = d + max(1, max(sympy.Poly(sympy.sympify(v, strict=True), *xs).total_degree()
+                        for o in problem.odes for v in o.field.values()) - 1)
+    return dd + dd % 2
+
+
+def _with_context(dom: tuple, context: tuple) -> tuple:
+    return (list(dom[0]) + [g for g in context[0] if g not in dom[0]],
+            list(dom[1]) + [e for e in context[1] if e not in dom[1]])
+
+
+def sos_guesses(problem: Problem, degrees: tuple = (2, 4), deadline: float | None = None) -> list:
     """Stage 4: ``B <= 0`` for rounded SOS barrier certificates ([] when cvxpy is missing or
-    the problem is outside the shape: polynomial, no parameters, conjunctions of comparisons,
-    at most MAX_VARIABLES state variables)."""
-    xs = tuple(problem.state)
-    if not sos_available() or not xs or len(xs) > MAX_VARIABLES or problem.parameters:
+    the problem is outside the shape: polynomial, conjunctions of comparisons).  The
+    parameters are variables with zero derivative (a robust barrier B(x, p): Prajna and
+    Jadbabaie 2004), their facts (the context) multipliers of every condition.  A degree
+    whose largest Gram matrix has more than MAX_GRAM rows is skipped; no new degree after
+    ``deadline`` (time.monotonic())."""
+    xs = tuple(problem.state) + tuple(problem.parameters)
+    if not sos_available() or not problem.state or len(xs) > MAX_VARIABLES:
         return []
     init = _atoms(problem.init)
     post = _atoms(problem.post)
+    context = _atoms(problem.context)
     domains = [_atoms(o.domain) for o in problem.odes]
-    if init is None or post is None or any(d is None for d in domains) or post[1]:
+    if init is None or post is None or context is None or any(d is None for d in domains) \
+            or post[1]:
         return []
     syms = set(xs)
     if any(not (sympy.sympify(p, strict=True).free_symbols <= syms)
-           for p in init[0] + init[1] + post[0]):
+           for p in init[0] + init[1] + post[0] + context[0] + context[1]):
         return []
+    domains = [_with_context(d, context) for d in domains]
     unsafe = [-g for g in post[0]]            # post g >= 0 is violated where -g >= 0 (> 0)
     out = []
     for d in degrees:
+        try:
+            if _gram_size(len(xs), _flow_degree(problem, xs, d)) > MAX_GRAM:
+                return out
+        except sympy.PolynomialError:
+            return out
         for lam in (0, 1):
+            if deadline is not None and time.monotonic() > deadline:
+                return out
             try:
                 coeffs = _certificate(problem, xs, d, lam, (init, domains, unsafe))
             except (sympy.PolynomialError, ImportError):
                 return out
             if coeffs:
-                top = max(abs(c) for c in coeffs.values())
-                scaled = {m: c / top for m, c in coeffs.items()}
-                for grid in (16, 1024):
-                    B = rounded_polynomial(scaled, xs, grid=grid)
-                    if B.free_symbols:
-                        out.append(Guess(sympy.Le(B, 0, evaluate=False),
-                                         f"SOS barrier certificate of degree {d} (B' <= "
-                                         f"{lam}*B; numeric, rounded to multiples of "
-                                         f"1/{grid})", "sos"))
-                return out
+                return _rounded_guesses(coeffs, xs, d, lam)
     return out
+
+
+def _rounded_guesses(coeffs: dict, xs: tuple, d: int, lam: int) -> list:
+    top = max(abs(c) for c in coeffs.values())
+    scaled = {m: c / top for m, c in coeffs.items()}
+    out = []
+    for grid in (16, 1024):
+        B = rounded_polynomial(scaled, xs, grid=grid)
+        if B.free_symbols:
+            out.append(Guess(sympy.Le(B, 0, evaluate=False),
+                             f"SOS barrier certificate of degree {d} (B' <= {lam}*B; numeric, "
+                             f"rounded to multiples of 1/{grid})", "sos"))
     return out
+
+
+def contained_sos_guesses(problem: Problem, seconds: float) -> tuple:
+    """(guesses, note): :func:`sos_guesses` in a contained child killed after ``seconds``
+    (a conic solve cannot be stopped from inside; the note says when it was cut off)."""
+    from ..backends import procs
+    out = procs.contained_call(sos_guesses, (problem, (2, 4), time.monotonic() + seconds),
+                               seconds)
+    if out[0] == "ok":
+        return out[1], ""
+    if out[0] == "timeout":
+        return [], f"stage sos: no certificate within {seconds:.1f} s"
+    return [], f"stage sos: {out[1]}"

@@ -96,3 +96,53 @@ End.
     assert o.invariant_source.startswith(GENERATED_SOURCE)
     assert "the given invariant " in o.reason and "(@invariant on the ODE" in o.reason
     assert o.reason.endswith("is not shown inductive")
+
+
+PINNED = """ArchiveEntry "Pinned damping"
+ProgramVariables Real x, y; Real a, b; End.
+Problem (x-1)^2 + y^2 <= 1/16 & a = 1 & b = 1/2 & b > 0
+  -> [{x' = y, y' = -a*x - b*y & -2 <= x & x <= 2 & -2 <= y & y <= 2}] (x+1)^2 + (y+1)^2 > 1/25
+End.
+End.
+
+ArchiveEntry "Pinned growth"
+ProgramVariables Real x; Real a; End.
+Problem x = 1 & a = -1 -> [{x' = -a*x}] x <= 2 End.
+End.
+"""
+
+
+def test_pinned_parameters_are_substituted_and_their_hypothesis_stays():
+    damped, growth = convert_archive(PINNED, "pinned.kyx")
+    x, y = damped.state
+    a, b = damped.params
+    assert damped.pinned == {a: 1, b: sympy.Rational(1, 2)}
+    assert damped.modes[0].field == {x: y, y: -x - y / 2}
+    conj = sympy.And.make_args(damped.pre)
+    assert sympy.Eq(a, 1) in conj and sympy.Eq(b, sympy.Rational(1, 2)) in conj
+    assert damped.ring == (x, y)
+    P = imported_problem(damped)
+    assert P.parameters == () and not (P.init.free_symbols & {a, b})
+    assert growth.modes[0].field == {growth.state[0]: growth.state[0]}
+
+
+def test_a_pinned_parameter_still_used_elsewhere_is_a_dimension():
+    text = """ArchiveEntry "Pinned and used"
+ProgramVariables Real x; Real a, c; End.
+Problem x = 1 & a = 2 & c >= a -> [{x' = -c*x}] x <= 1 End.
+End.
+"""
+    (imp,) = convert_archive(text, "a.kyx")
+    a, c = imp.params
+    assert imp.pinned == {a: 2} and imp.ring == (imp.state[0], c)
+    assert sympy.Ge(c, 2) in sympy.And.make_args(imp.pre)
+
+
+@pytest.mark.slow
+def test_pinned_parameters_the_true_barrier_problem_proved_the_false_not():
+    pytest.importorskip("cvxpy")
+    outcomes, _ = check_imported(convert_archive(PINNED, "pinned.kyx"), timeout=5.0,
+                                 hints=False, inline=True)
+    damped, growth = outcomes
+    assert damped.verdict == "proved", damped.reason
+    assert growth.verdict not in ("proved",), growth.reason

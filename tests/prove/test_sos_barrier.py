@@ -1,0 +1,77 @@
+"""prove/sos_barrier.py: SOS barrier certificates as candidates (cvxpy optional): the sparse
+program, robust barriers over parameters (zero derivative, their facts as multipliers), the
+size limit; a certificate is only ever a candidate (the exact proof is invgen's)."""
+from __future__ import annotations
+
+import time
+
+import pytest
+import sympy
+
+from stationkeep_cli.prove.invariance import ODE
+from stationkeep_cli.prove.invariant_candidates import Problem
+from stationkeep_cli.prove.sos_barrier import (_monomials, contained_sos_guesses,
+                                               sos_guesses)
+from cases import CTX, SYMBOLS
+from stationkeep_cli.spec.formula import parse_formula
+
+x, y, a = SYMBOLS["x"], SYMBOLS["y"], SYMBOLS["u"]
+
+
+def barrier_problem(field, init, post, domain, context="true", params=()) -> Problem:
+    f = {k: sympy.sympify(v) for k, v in field.items()}
+    C = parse_formula(context, CTX)
+    Q = parse_formula(domain, CTX)
+    gens = (x, y) + tuple(params)
+    return Problem((ODE(f, Q, C, gens, (), "flow"),), sympy.And(C, parse_formula(init, CTX), Q),
+                   parse_formula(post, CTX), C, Q, (x, y), {}, tuple(params))
+
+
+BOX = "-2 <= x & x <= 2 & -2 <= y & y <= 2"
+
+
+def test_monomials_by_degree():
+    assert _monomials(2, 2) == [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)]
+    assert len(_monomials(6, 3)) == 84 and len(set(_monomials(6, 3))) == 84
+
+
+def holds(formula, point) -> bool:
+    return bool(formula.subs(point))
+
+
+def test_a_barrier_separates_init_from_the_unsafe_disc():
+    pytest.importorskip("cvxpy")
+    P = barrier_problem({x: y, y: -x - y}, "(x - 3/2)^2 + y^2 <= 1/16",
+                        "(x + 1)^2 + (y + 1)^2 > 1/16", BOX)
+    guesses = sos_guesses(P)
+    assert guesses and all(g.stage == "sos" for g in guesses)
+    B = guesses[0].formula
+    assert holds(B, {x: sympy.Rational(3, 2), y: 0})                # init inside
+    assert not holds(B, {x: -1, y: -1})                              # unsafe outside
+
+
+def test_a_robust_barrier_over_an_interval_parameter():
+    pytest.importorskip("cvxpy")
+    P = barrier_problem({x: y, y: -x - a * y}, "(x - 3/2)^2 + y^2 <= 1/16",
+                        "(x + 1)^2 + (y + 1)^2 > 1/16", BOX, "9/10 <= u & u <= 11/10", (a,))
+    guesses = sos_guesses(P)
+    assert guesses
+    assert guesses[0].formula.free_symbols <= {x, y, a}
+
+
+def test_no_certificate_when_the_unsafe_set_is_reached():
+    """x' = 1 from near x = 0 reaches x >= 1 inside the box: no barrier exists (the program is
+    infeasible; whatever a solver returned would still have to be proved)."""
+    pytest.importorskip("cvxpy")
+    P = barrier_problem({x: 1, y: 0}, "x^2 + y^2 <= 1/16", "x < 1", BOX)
+    assert sos_guesses(P) == []
+
+
+def test_the_contained_stage_ends_by_its_limit():
+    pytest.importorskip("cvxpy")
+    P = barrier_problem({x: y, y: -x - y}, "(x - 3/2)^2 + y^2 <= 1/16",
+                        "(x + 1)^2 + (y + 1)^2 > 1/16", BOX)
+    t0 = time.monotonic()
+    guesses, note = contained_sos_guesses(P, 0.01)
+    assert guesses == [] and "within" in note
+    assert time.monotonic() - t0 < 5
