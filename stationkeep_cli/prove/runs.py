@@ -599,11 +599,29 @@ def _iv_atom(rel, exprs: dict, tiv):
     return None
 
 
-_TIMES = [Fraction(1, 4), Fraction(1, 2), Fraction(1), Fraction(3, 2), Fraction(2), Fraction(3),
-          Fraction(5), Fraction(10), Fraction(20)]
+# the times tried, in order: sixteenths up to 1 (a violation that lasts only until the run
+# leaves its domain, x' = 30 - x from 20 above 21 within x <= 22 on (0.112, 0.223), is missed by
+# a coarser grid), then larger steps
+_TIMES = [Fraction(k, 16) for k in range(1, 17)] + [
+    Fraction(3, 2), Fraction(2), Fraction(3), Fraction(5), Fraction(10), Fraction(20)]
 
 
-def _interval_search(sol: dict, t, point: dict, domain, post, deadline) -> sympy.Rational | None:
+def _near(tk: float) -> list:
+    """Rational times at and just after ``tk`` (where a simulation saw the postcondition
+    violated): the places to certify that violation on the exact solution."""
+    out = []
+    for k in (0, 1, 2, 5, 10, 20, 50):
+        tau = Fraction(tk * (1 + k / 100)).limit_denominator(10 ** 6)
+        if tau > 0 and tau not in out:
+            out.append(tau)
+    return out
+
+
+def _interval_search(sol: dict, t, point: dict, domain, post, deadline,
+                     times: list | None = None) -> sympy.Rational | None:
+    """The first of ``times`` (default ``_TIMES``, increasing) at which the exact solution
+    from ``point`` violates ``post``, the domain holding on the whole of [0, that time] --
+    both shown by rigorous interval arithmetic (``mpmath.iv``) -- or None."""
     from mpmath import iv
     iv.prec = 80
     atoms = list(dict.fromkeys(_atoms(domain) + _atoms(post)))
@@ -632,7 +650,7 @@ def _interval_search(sol: dict, t, point: dict, domain, post, deadline) -> sympy
         return domain_on(mid, hi, depth + 1)
 
     prev = Fraction(0)
-    for tau in _TIMES:
+    for tau in (times or _TIMES):
         if deadline is not None and time.monotonic() > deadline:
             return None
         if dom_atoms:
@@ -774,6 +792,17 @@ def violating_run(field: Mapping, gens: Sequence, start: Boolean, domain: Boolea
         hit = _simulate(f, gens, point, domain, post, deadline)
         if hit is not None:
             tk, traj = hit
+            if sol is not None:      # linear closed form: certify where the simulation saw it
+                try:
+                    tau = _interval_search(sol, t, point, domain, post, deadline, _near(tk))
+                except (_Undecided, sympy.PolynomialError, ValueError):
+                    tau = None
+                if tau is not None:
+                    return RunCounterexample(
+                        {name(x): point[x] for x in gens}, tau, True, None,
+                        f"the exact solution from this state (linear closed form) violates "
+                        f"the postcondition at t = {tau}, staying in the domain on [0, {tau}]",
+                        "linear")
             step = max(1, len(traj) // 60)
             kept = [tr for k, tr in enumerate(traj) if k % step == 0 or tr[0] >= tk]
             kept = [tr for tr in kept if tr[0] <= tk]

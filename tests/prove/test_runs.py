@@ -142,6 +142,26 @@ def test_linear_run_certified_by_interval_arithmetic():
                          deadline=_deadline()) is None
 
 
+def test_a_short_violation_before_the_run_leaves_its_domain_is_certified():
+    # x' = 30 - x from 20 (a heater): x(t) = 30 - 10 exp(-t) is above 21 from t ~ 0.112 and
+    # leaves the domain x <= 22 at t ~ 0.223, so only that window violates x <= 21 in it
+    f, start, post = {x: 30 - x}, sympy.Eq(x, 20), x <= 21
+    r = violating_run(f, (x,), start, x <= 22, post, seed=0, deadline=_deadline())
+    assert r is not None and r.certified and r.method == "linear"
+    tau = sympy.Rational(r.time)
+    value = 30 - 10 * sympy.exp(-tau)
+    assert value > 21 and value <= 22            # at tau: outside post, inside the domain
+    # shorter still (until 21.1, t ~ 0.117): the simulation sees it, the exact solution
+    # certifies it at a rational time just after the simulated one
+    r = violating_run(f, (x,), start, x <= sympy.Rational(211, 10), post, seed=0,
+                      deadline=_deadline())
+    assert r is not None and r.certified and r.method == "linear"
+    value = 30 - 10 * sympy.exp(-sympy.Rational(r.time))
+    assert 21 < value <= sympy.Rational(211, 10)
+    # the true claim (the domain keeps x <= 22) has no violating run at all
+    assert violating_run(f, (x,), start, x <= 22, x <= 22, seed=0, deadline=_deadline()) is None
+
+
 def test_a_nonlinear_case_gives_only_an_uncertified_simulation_witness():
     # x' = x^2 from x = 1: x(t) = 1/(1 - t) reaches 2 at t = 1/2 -- no polynomial solution
     r = violating_run({x: x ** 2}, (x,), sympy.Eq(x, 1), sympy.true, x <= 2, seed=0,
