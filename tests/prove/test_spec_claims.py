@@ -71,6 +71,32 @@ def test_a_false_claim_is_false_with_the_run(run_plan):
     assert c.counterexample_time > 1          # x(t) = t leaves x <= 1 after t = 1
 
 
+THERMOSTAT = """
+name: thermostat
+variables: {x: {}}
+dynamics: {x: u - x}
+modes:
+  heat: {control: {u: 30}, domain: x <= 22, transitions: [{to: cool, guard: x >= 22}]}
+  cool: {control: {u: 0}, domain: x >= 18, transitions: [{to: heat, guard: x <= 18}]}
+initial_mode: heat
+safety:
+  band: {init: x = 20, invariant: 18 <= x & x <= 22, post: 18 <= x & x <= 22}
+  tight: {init: x = 20, invariant: 18 <= x & x <= 21, post: x <= 21}
+"""
+
+
+def test_a_switched_thermostat_band_is_proved_and_a_tighter_band_false(run_plan):
+    # heating x' = 30 - x from 20: x(t) = 30 - 10 exp(-t) passes 21 at t ~ 0.112, before the
+    # switch at 22 (t ~ 0.223): the tighter claim is false by an exactly certified run
+    _, claims = claims_of(run_plan, THERMOSTAT)
+    assert claims["safety/band"].verdict is ClaimVerdict.PROVED
+    c = claims["safety/tight"]
+    assert c.verdict is ClaimVerdict.FALSE
+    assert c.counterexample == {"x": 20}
+    tau = sympy.Rational(c.counterexample_time)
+    assert 21 < 30 - 10 * sympy.exp(-tau) <= 22
+
+
 def test_turn_rate_2_is_false_with_a_run_that_leaves_at_once(run_plan):
     # turn rate 2: from d = 2, h = -1 (V = 0) the turn flow makes V > 0 at once -- found
     # exactly (the first non-vanishing Lie derivative), after the rules fail in mode turn
