@@ -230,15 +230,19 @@ def refute_run(ob_id: str, description: str, provenance: Provenance, field: dict
 
 
 def violating_run(ob_id: str, provenance: Provenance, field: dict, gens: tuple, start, domain,
-                  post, names: dict, backend: str, timeout: float, seed: int = 0):
+                  post, names: dict, backend: str, timeout: float, seed: int = 0,
+                  simulate: bool = True):
     """A run from ``start & domain`` that stays in the domain and violates ``post``
     (prove/runs.py): a :class:`~stationkeep_cli.prove.runs.RunCounterexample` (certified, or a
     simulation witness) or None.  A state of ``start & domain`` found by the backend seeds the
-    search (and when there is none, no run exists)."""
+    search (and when there is none, no run exists).  ``simulate=False``: only the exact
+    solution of a field with a closed form (polynomial or linear) is searched."""
     import time as _time
 
-    from ..prove.runs import violating_run as search
+    from ..prove.runs import closed_form, violating_run as search
     deadline = _time.monotonic() + 0.8 * timeout
+    if not simulate and closed_form(field, gens, deadline=deadline) is None:
+        return None                 # nothing exact to search (the closed form is kept)
     hint = Obligation(id=f"{ob_id}/start", formula=sympy.Not(sympy.And(start, domain)),
                       description="no state satisfies the precondition and the domain",
                       provenance=provenance, kind="refutation")
@@ -247,7 +251,7 @@ def violating_run(ob_id: str, provenance: Provenance, field: dict, gens: tuple, 
         return None
     hints = [dict(r.counterexample)] if r.verdict is Verdict.REFUTED and r.counterexample else []
     return search(field, gens, start, domain, post, seed=seed, deadline=deadline, hints=hints,
-                  names=names)
+                  names=names, simulate=simulate)
 
 
 REUSED_STATES = 3     # states that falsified premises, tried on the next premises of a search

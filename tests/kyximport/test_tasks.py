@@ -141,3 +141,19 @@ def test_a_bad_z3_model_does_not_hide_an_exact_proof(monkeypatch):
     true_for_z3 = _ob(sympy.Implies(x * y > 1, x ** 2 * y ** 2 > 1))   # no exact method
     r = tasks.check(true_for_z3, "z3", 5.0)
     assert r.verdict is Verdict.ERROR
+
+
+def test_an_exact_only_run_search_needs_a_closed_form():
+    from stationkeep_cli.kyximport.tasks import violating_run
+    prov = Provenance("kyx", lemma="e", premise="refute-run", mode="flow")
+    args = ("e/run/flow", prov)
+    # x' = 30 - x from 20 (linear): above 21 before it leaves x <= 22 -- certified exactly
+    r = violating_run(*args, {x: 30 - x}, (x,), sympy.Eq(x, 20), x <= 22, x <= 21, {}, "z3",
+                      5.0, simulate=False)
+    assert r is not None and r.certified and 21 < 30 - 10 * sympy.exp(-sympy.Rational(r.time))
+    # x' = x^2 has no closed form: nothing is searched (a simulation would see x reach 2)
+    assert violating_run(*args, {x: x ** 2}, (x,), sympy.Eq(x, 1), sympy.true, x <= 2, {},
+                         "z3", 5.0, simulate=False) is None
+    r = violating_run(*args, {x: x ** 2}, (x,), sympy.Eq(x, 1), sympy.true, x <= 2, {}, "z3",
+                      5.0)
+    assert r is not None and not r.certified
