@@ -32,7 +32,9 @@ worker and re-raises at once.  Obligations and results cross the pipe through ``
    in parallel, each in a contained
    child process of the worker (``procs``): the first proof or the first exactly re-checked
    counterexample wins and the others are killed (``auto``; QEPCAD B joins only when the formula
-   is small enough for cylindrical algebraic decomposition, ``qepcad_suits``).  With ``all``
+   is small enough for cylindrical algebraic decomposition, ``qepcad_suits``); before the
+   race, a part of the right shape gets at most ``SOS_SHARE`` of the time left for an exact
+   sum-of-squares certificate (``sos``: proofs only).  With ``all``
    every backend decides every part and the verdicts are combined by ``discharge.combine`` (a
    proof against a counterexample is an ERROR naming the backends).
 
@@ -78,6 +80,7 @@ from ..obligation import Obligation, Provenance
 from ..resources import cache_directory
 from .base import Result, Verdict, exact_sign, Undecided, falsifies
 from .intervals import INTERVAL_SHARE, decide_on_boxes
+from .sos import SOS_SHARE, part_proved_by_sos
 from . import procs, wire
 from .procs import Child, become_subreaper, fork, kill_descendants, kill_tree
 from .simplify import (REVERSED, Simplifier, simplified_parts, simplify, split,  # noqa: F401
@@ -1125,6 +1128,11 @@ def _race_parts(task: _Task, keyed: list, part_results: list):
             answer = _sample_parts(task, [(p, key, order)], FIRST_POINTS, MAX_POINTS)
             if answer is not None:
                 return answer
+        if results is None and choice == "auto":
+            proof = _sos_part(task, p, key, order)
+            if proof is not None:
+                part_results.append(proof)
+                continue
         if results is None:
             results = _race(pob, _racers(p, choice, names), choice == "all", task.deadline)
         r = combine(pob, results)
@@ -1142,6 +1150,18 @@ def _race_parts(task: _Task, keyed: list, part_results: list):
             _store(task.cache, key, order, "proved", r.backend, r.reason)
         part_results.append(r)
     return None
+
+
+def _sos_part(task: _Task, p, key, order) -> Result | None:
+    """An exact SOS certificate of part ``p`` (``sos``), searched for at most ``SOS_SHARE`` of
+    the time left, before the race: its PROVED result, or None (no answer: the race decides
+    with the rest of the time)."""
+    reason = part_proved_by_sos(p, SOS_SHARE * (task.deadline - time.monotonic()))
+    if reason is None:
+        return None
+    if key:
+        _store(task.cache, key, order, "proved", "sos", reason)
+    return Result(task.ob.id, "sos", Verdict.PROVED, None, reason)
 
 
 def _interval_part(task: _Task, p, key, order) -> tuple:

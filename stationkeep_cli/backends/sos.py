@@ -35,17 +35,19 @@ import sympy
 from ..maths.sos import Certificate, degree, monomials, plus, project_gram, scaled, times
 from ..maths.terms import rational_terms
 
-__all__ = ["sos_available", "sos_suits", "sos_proof", "proved_by_sos", "MAX_SYMBOLS",
+__all__ = ["sos_available", "sos_suits", "sos_proof", "proved_by_sos", "part_proved_by_sos", "MAX_SYMBOLS",
            "MAX_DEGREE", "MAX_BASIS", "SOS_SHARE"]
 
 MAX_SYMBOLS = 8          # symbols of a clause at most
 MAX_DEGREE = 12          # degree of its certificate at most
-MAX_BASIS = 100          # monomials in the basis of sigma_0 at most
+MAX_BASIS = 45           # monomials in the basis of sigma_0 at most (Clarabel factors a dense
+                         # block of (n(n+1)/2)^2 per PSD cone: 84 monomials took 74 s)
 MAX_VARIABLES = 12000    # unknowns of one program at most
 MAX_CLAUSES = 4          # clauses of one part (disjunctive hypotheses) at most
 MAX_TARGETS = 3          # inequalities tried as the target of one clause
 PRODUCT_ATOMS = 8        # products of pairs among the first this many inequalities
 SOS_SHARE = 0.5          # of the time left, at most, when it runs before another backend
+TAU_NOISE = 1e-8         # a least eigenvalue below -this: no certificate of that shape
 _DENOMINATORS = (2 ** 20, 2 ** 30, 2 ** 40)
 _REL = sympy.core.relational.Relational
 
@@ -120,10 +122,11 @@ def _normalised(p: dict) -> dict:
     return scaled(p, Fraction(2) ** (-k))
 
 
-def _degrees(target: dict, ineqs: list, eqs: list) -> tuple:
-    """(d0, half-degree of sigma_0, [half-degree of sigma_i], [degree of t_j])."""
+def _degrees(target: dict, ineqs: list, eqs: list, raised: int = 0) -> tuple:
+    """(d0, half-degree of sigma_0, [half-degree of sigma_i], [degree of t_j]): d0 the least
+    even degree of them all, plus ``raised``."""
     d0 = max([degree(target)] + [degree(g) for g, _ in ineqs] + [degree(e) for e in eqs])
-    d0 += d0 % 2
+    d0 += d0 % 2 + raised
     return (d0, d0 // 2, [(d0 - degree(g)) // 2 for g, _ in ineqs],
             [d0 - degree(e) for e in eqs])
 
@@ -298,10 +301,10 @@ def _gram(basis, Q):
 
 
 def _attempt(n: int, target: dict, positive: bool, ineqs: list, eqs: list,
-             deadline: float, products: bool = False) -> Certificate | None:
+             deadline: float, products: bool = False, raised: int = 0) -> Certificate | None:
     """One certificate shape (the target and its degrees; with ``products``, the pairwise
     products of the inequalities too, as in Schmuedgen's form), solved, reduced, checked."""
-    d0, h0, hs, ds = _degrees(target, ineqs, eqs)
+    d0, h0, hs, ds = _degrees(target, ineqs, eqs, raised)
     basis0 = monomials(n, h0)
     blocks = [({(0,) * n: Fraction(1)}, basis0)]
     blocks += [(g, monomials(n, h)) for (g, _s), h in zip(ineqs, hs) if h >= 0]
@@ -318,7 +321,7 @@ def _attempt(n: int, target: dict, positive: bool, ineqs: list, eqs: list,
         if prog.size > MAX_VARIABLES or time.monotonic() >= deadline:
             return None
         x = prog.solve(deadline)
-        if x is None:
+        if x is None or x[prog.tau] < -TAU_NOISE:     # no PSD sigma_0 of this shape
             return None
         for den in _DENOMINATORS:
             cert = _rounded(prog, x, den, positive)
@@ -347,21 +350,25 @@ def _kept_monomials(prog: _Program, x, positive: bool) -> list | None:
 
 def _clause_proof(syms: tuple, ineqs: list, eqs: list, deadline: float) -> str | None:
     """Each of the first ``MAX_TARGETS`` inequalities as the target (the conclusion's
-    first), in Putinar's form; then with the products of the inequalities."""
+    first), in Putinar's form, then with the products of the inequalities; then both at the
+    degree two higher when its basis is small enough."""
     n = len(syms)
     gs = [(_normalised(g), s) for g, s in ineqs]
     es = [_normalised(e) for e in eqs]
-    for products in (False, True):
-        if products and len(gs) < 2:
-            break
-        for f, strict in gs[:MAX_TARGETS]:
-            if time.monotonic() >= deadline:
-                return None
-            cert = _attempt(n, scaled(f, -1), not strict, gs, es, deadline, products)
-            if cert is not None:
-                return (f"sum-of-squares certificate of degree "
-                        f"{_degrees(cert.target, gs, es)[0]} (Positivstellensatz"
-                        f"{', with products' if products else ''}; rational, checked exactly)")
+    d0 = _degrees({}, gs, es)[0]
+    raises = [r for r in (0, 2) if d0 + r <= MAX_DEGREE
+              and len(monomials(n, (d0 + r) // 2)) <= MAX_BASIS]
+    for raised in raises:
+        for products in (False, True)[:1 + (len(gs) > 1)]:
+            for f, strict in gs[:MAX_TARGETS]:
+                if time.monotonic() >= deadline:
+                    return None
+                cert = _attempt(n, scaled(f, -1), not strict, gs, es, deadline, products,
+                                raised)
+                if cert is not None:
+                    return (f"sum-of-squares certificate of degree {d0 + raised} "
+                            f"(Positivstellensatz{', with products' if products else ''}; "
+                            "rational, checked exactly)")
     return None
 
 
@@ -406,22 +413,37 @@ def _parts_proof(parts: list, deadline: float) -> str | None:
 
 def proved_by_sos(ob, timeout_s: float, simplifier=None):
     """A PROVED ``Result`` (backend "sos") when every part of the obligation has an exact SOS
-    certificate, found within ``timeout_s`` in a contained child; else None.  The solver's
-    modules are imported here, once per process, only for an obligation of the shape (the
-    children forked after it start with them)."""
+    certificate, found within ``timeout_s`` in a contained child; else None."""
     from .base import Result, Verdict
-    from .procs import contained_call
-    if timeout_s <= 0.05:
-        return None
     start = time.monotonic()
-    parts = _suited_parts(ob.closed_formula, simplifier)
+    parts = _suited_parts(ob.closed_formula, simplifier) if timeout_s > 0.05 else None
     if parts is None:
         return None
+    reason = _contained_proof(parts, timeout_s - (time.monotonic() - start))
+    if reason is None:
+        return None
+    return Result(ob.id, "sos", Verdict.PROVED, None, reason, time.monotonic() - start)
+
+
+def part_proved_by_sos(part, timeout_s: float) -> str | None:
+    """The reason when one simplified part (``decide``'s) has an exact SOS certificate, found
+    within ``timeout_s`` in a contained child; else None."""
+    if timeout_s <= 0.05 or part is sympy.true or _problems(part) is None:
+        return None
+    return _contained_proof([part], timeout_s)
+
+
+def _contained_proof(parts: list, timeout_s: float) -> str | None:
+    """``_parts_proof`` in a contained child killed after ``timeout_s``.  The solver's modules
+    are imported here first, once per process and only for a formula of the shape (the
+    children forked after it start with them)."""
+    from .procs import contained_call
+    start = time.monotonic()
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     if not sos_available():
         return None
     left = timeout_s - (time.monotonic() - start)
-    answer = contained_call(_parts_proof, (parts, time.monotonic() + left), left)
-    if answer[0] != "ok" or answer[1] is None:
+    if left <= 0.05:
         return None
-    return Result(ob.id, "sos", Verdict.PROVED, None, answer[1], time.monotonic() - start)
+    answer = contained_call(_parts_proof, (parts, time.monotonic() + left), left)
+    return answer[1] if answer[0] == "ok" else None

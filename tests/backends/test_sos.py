@@ -91,3 +91,17 @@ def test_a_quartic_barrier_premise():
     dp = sympy.expand(sum(sympy.diff(p, v) * f[v] for v in f))
     assert _proved(sympy.Implies(sympy.Eq(p, 0), dp < 0))
     assert not _proved(sympy.Implies(sympy.Eq(p, 0), dp < -100))
+
+
+def test_the_decider_asks_sos_before_the_race(tmp_path, monkeypatch):
+    """With z3's head start and the boxes made to give up, a part of the shape is proved by the SOS stage
+    (backend "sos"); a false one is not proved by it (the race refutes it)."""
+    from stationkeep_cli.backends import decide
+    monkeypatch.setattr(decide, "_head_start", lambda *args: None)
+    monkeypatch.setattr(decide, "decide_on_boxes", lambda *args, **kw: None)
+    barrier = sympy.Implies(sympy.Eq(x**2 + y**2 - 1, 0), 2*x*(-x + y) + 2*y*(-x - y) < 0)
+    wrong = sympy.Implies(sympy.Eq(x**2 + y**2 - 1, 0), 2*x*(-x + y) + 2*y*(x - y) < 0)
+    with decide.Decider("auto", timeout_s=20, jobs=1, cache=False) as d:
+        good, bad = d.decide([_ob(barrier), _ob(wrong)])
+    assert good.verdict is Verdict.PROVED and good.backend == "sos"
+    assert bad.verdict is Verdict.REFUTED
