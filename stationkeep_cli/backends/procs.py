@@ -304,7 +304,7 @@ def bounded_call(fn, args: tuple, timeout_s: float):
     bytecodes (memo entries written only once computed), and must not start processes or
     threads.  A Ctrl-C is raised as usual; any other exception comes back as ("exc", why)."""
     if threading.current_thread() is not threading.main_thread() \
-            or signal.getsignal(signal.SIGALRM) not in (signal.SIG_DFL, None) \
+            or signal.getsignal(signal.SIGALRM) is not signal.SIG_DFL \
             or signal.getitimer(signal.ITIMER_REAL)[0] > 0:
         return contained_call(fn, args, timeout_s)
     armed = [True]

@@ -85,7 +85,7 @@ def test_bounded_call_stops_a_call_past_its_limit():
     assert time.monotonic() - t0 < 5.0
     assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
     # a late tick cannot reach later code: the handler is the old one again
-    assert signal.getsignal(signal.SIGALRM) in (signal.SIG_DFL, None)
+    assert signal.getsignal(signal.SIGALRM) is signal.SIG_DFL
     assert procs.bounded_call(_spin, (0.01,), 5.0)[0] == "ok"
 
 
