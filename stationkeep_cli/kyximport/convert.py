@@ -698,11 +698,86 @@ def _parameters(pre, post, modes: tuple, candidates: list, state_set: set) -> tu
     return tuple(sorted(used - state_set, key=lambda s: s.name))
 
 
-def _parameter_facts(pre, state_set: set) -> Boolean:
-    """The comparisons of ``pre`` over parameters only (constant along every run)."""
-    return lattice(sympy.And, tuple(a for a in _conjuncts(pre)
-                                    if isinstance(a, sympy.core.relational.Relational)
-                                    and a.free_symbols and not (a.free_symbols & state_set)))
+def _parameter_facts(pre, state_set: set, bound: frozenset = frozenset()) -> Boolean:
+    """The comparisons of ``pre`` over parameters only (constant along every run), and the
+    signs of parameters (not ``bound`` by the program either) that the other conjuncts give
+    by their form (``_sign_facts``)."""
+    own = [a for a in _conjuncts(pre) if isinstance(a, sympy.core.relational.Relational)
+           and a.free_symbols and not (a.free_symbols & state_set)]
+    derived = [f for f in _sign_facts(pre, state_set | set(bound)) if f not in own]
+    return lattice(sympy.And, tuple(own + derived))
+
+
+SIGN_FORM_DEGREE = 12     # a side of at most this degree (read off the tree) is expanded
+
+
+def _sign_by_form(p) -> int:
+    """1 when the polynomial ``p`` is positive everywhere by its form alone, 0 when it is
+    non-negative so, else -1 (nothing known).  The form: as written, sums and products (with
+    positive rational coefficients) of even powers and positive numbers (``(x - y)^2 + 1``);
+    else, expanded, every monomial of even degree in each variable with a positive
+    coefficient (positive with a positive constant term)."""
+    written = _written_sign(p)
+    if written >= 0:
+        return written
+    from ..prove.invariance import degree_bound
+    if degree_bound(p) > SIGN_FORM_DEGREE:
+        return -1
+    try:
+        P = sympy.Poly(sympy.expand(p), *sorted(p.free_symbols, key=lambda s: s.name))
+    except sympy.PolynomialError:
+        return -1
+    if not P.domain.is_QQ and not P.domain.is_ZZ:
+        return -1
+    terms = P.terms()
+    if not terms or any(c <= 0 or any(e % 2 for e in m) for m, c in terms):
+        return -1
+    return 1 if any(not any(m) for m, _ in terms) else 0
+
+
+def _written_sign(p) -> int:
+    """``_sign_by_form`` on the expression tree alone (1 positive, 0 non-negative, -1 unknown)."""
+    if p.is_Rational:
+        return 1 if p > 0 else (0 if p == 0 else -1)
+    if isinstance(p, sympy.Pow) and p.exp.is_Integer and p.exp > 0 and p.exp % 2 == 0:
+        return 0
+    if isinstance(p, (sympy.Add, sympy.Mul)):
+        signs = [_written_sign(a) for a in p.args]
+        if min(signs) < 0:
+            return -1
+        if isinstance(p, sympy.Add):
+            return 1 if max(signs) == 1 else 0
+        return 1 if min(signs) == 1 else 0
+    return -1
+
+
+def _sign_facts(pre, state_set: set) -> list:
+    """``c >= 0`` (or ``c > 0``) for a parameter ``c`` that a conjunct of ``pre`` bounds below
+    by a term over the state that is non-negative (positive) by its form: ``c = x^2``,
+    ``c >= x^2 + 1``, ``c > y^4`` (and ``c <= 0`` / ``c < 0`` for ``c = -x^2``, ...).  Each is
+    implied by ``pre`` and is about a constant: a fact of every state of a run (the
+    precondition's own conjunct, about changing variables, is not)."""
+    out = []
+    for a in _conjuncts(pre):
+        if not isinstance(a, sympy.core.relational.Relational) or a.rel_op == "!=" or \
+                not (a.free_symbols & state_set):
+            continue
+        for c, other, op in ((a.lhs, a.rhs, a.rel_op), (a.rhs, a.lhs, _FLIPPED[a.rel_op])):
+            if not (c.is_Symbol and c not in state_set and c not in other.free_symbols):
+                continue
+            for sign, bound in ((1, other), (-1, -other)):
+                below = op in ("==", ">=", ">") if sign == 1 else op in ("==", "<=", "<")
+                form = _sign_by_form(bound) if below else -1
+                if form < 0:
+                    continue
+                strict = form == 1 or op in (">", "<")
+                rel = (sympy.Gt if strict else sympy.Ge) if sign == 1 else \
+                    (sympy.Lt if strict else sympy.Le)
+                out.append(rel(c, 0))
+    return list(dict.fromkeys(out))
+
+
+_FLIPPED = {"==": "==", "<": ">", "<=": ">=", ">": "<", ">=": "<="}
 
 
 def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
@@ -758,10 +833,12 @@ def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
     if loop:
         candidates = tr.abstraction.with_facts(candidates)
     state_set = set(state)
+    # the symbols of the dL names the problem changes or binds (``bound`` holds names)
+    changed = state_set | {tr.table[n] for n in bound if n in tr.table}
     pre, post, modes, candidates, pinned = _substituted_pins(pre, post, modes, candidates,
-                                                             state_set | bound)
+                                                             changed)
     params = _parameters(pre, post, modes, candidates, state_set)
-    facts = _parameter_facts(pre, state_set)
+    facts = _parameter_facts(pre, state_set, frozenset(changed))
     used_interpreted = sorted(interpreted & set(tr.table))
     if used_interpreted:
         raise Unsupported(f"function {used_interpreted[0]} is defined implicitly or by an "
