@@ -7,6 +7,10 @@ first:
 
 1. ``atoms``: the atoms of init, post and the domains, and their polynomials with both signs
    (``p ~ 0`` gives ``p <= 0`` and ``p >= 0``);
+1b. ``sos``: barrier certificates by sum-of-squares programming (sos_barrier.py; optional:
+   cvxpy and Clarabel, ``pip install 'skverify[sos]'``, else the stage is skipped with a note;
+   only for problems in its shape): the numeric certificate B rounded to rationals, ``B <= 0``
+   a candidate like any other -- proved exactly or discarded;
 2. ``integrals``: first integrals of each mode (Darboux polynomials with cofactor 0, and the
    polynomial forms of the rational first integrals of maths/darboux.py, degree <= ``degree``)
    and their level sets through init: ``W <= max over init of W`` and ``W >= min``, ``W = c``
@@ -20,11 +24,7 @@ first:
 4c. ``spaces``: the signs of the other basis polynomials of the Darboux cofactor spaces
    (products of Darboux polynomials, a second polynomial with the same cofactor);
 4d. ``equilibria``: Lyapunov quadratics at the other (rational, stable) equilibria and with
-   other Q, levels between init and the unsafe states (lyapunov_candidates.py);
-5. ``sos``: barrier certificates by sum-of-squares programming (sos_barrier.py; optional: cvxpy
-   and Clarabel, ``pip install 'skverify[sos]'``, else the stage is skipped with a note): the
-   numeric certificate B rounded to rationals, ``B <= 0`` a candidate like any other -- proved
-   exactly or discarded.
+   other Q, levels between init and the unsafe states (lyapunov_candidates.py).
 
 Before the stages, ``given`` candidates of the caller (stage "given").  Before those, a problem
 made of independent subsystems (components.py: no variable of one in another's field, init,
@@ -71,7 +71,11 @@ from .plans import parallel
 __all__ = ["Problem", "Guess", "Conjunct", "Generated", "generation_plan", "STAGES",
            "CHEAP_METHODS", "spec_problem"]
 
-STAGES = ("atoms", "integrals", "darboux", "lyapunov", "factors", "spaces", "equilibria", "sos")
+# sos right after atoms: on the barrier-type problems (a small init, an unsafe set, a domain
+# box) it is the stage that closes, and the later ones (Darboux searches, Lyapunov level
+# queries, factors, equilibria) ate the budget before it; a problem outside its shape skips it
+# at once (sos_sets)
+STAGES = ("atoms", "sos", "integrals", "darboux", "lyapunov", "factors", "spaces", "equilibria")
 # the rules tried on every candidate of a stage; LZZ (complete, dearer) once every stage is done
 CHEAP_METHODS = ("dW", "dI", "darboux", "barrier")
 # LZZ's conditions (Lie chains, Groebner bases) are built in this process, with no deadline:
@@ -190,7 +194,9 @@ class _Generation:
         if stage == "equilibria":
             return equilibria_guesses(P, self.deadline)
         if stage == "sos":
-            from .sos_barrier import contained_sos_guesses, sos_available
+            from .sos_barrier import contained_sos_guesses, sos_available, sos_sets
+            if sos_sets(P) is None:
+                return []
             if not sos_available():
                 self.out.notes.append("stage sos skipped: cvxpy is not installed "
                                       "(pip install 'skverify[sos]')")

@@ -11,9 +11,9 @@ For ``init -> [x' = f & Q] post`` with init, post and Q conjunctions of comparis
 degree 2 or 4 with (sigma: sums of squares, t: any polynomials, g >= 0 / e = 0 the atoms):
 
   init:    -B - sum sigma_i g_i - sum t_j e_j               is SOS   (B <= 0 on init)
-  unsafe:  B - 1 - sigma u - sum sigma_k h_k - sum t_l q_l  is SOS   (B >= 1 where u >= 0, u
-                                                                        the violation of one
-                                                                        atom of post)
+  unsafe:  B - 1 - sum sigma_u u - sum sigma_k h_k - sum t_l q_l   is SOS  (B >= 1 on each
+                                                      unsafe set u >= 0, a disjunct of the
+                                                      negated post, inside the domain)
   flow:    lambda*B - L_f(B) - sum sigma_k h_k - sum t_l q_l  is SOS (B' <= lambda*B on Q)
 
 for lambda in (0, 1); then B <= 0 is invariant (Gronwall) and implies post.
@@ -29,13 +29,18 @@ import sympy
 from ..maths.lie import atoms_nnf, lie_derivative
 from .invariant_candidates import Guess, Problem, rounded_polynomial
 
-__all__ = ["sos_available", "sos_guesses", "contained_sos_guesses"]
+__all__ = ["sos_available", "sos_sets", "sos_guesses", "contained_sos_guesses"]
 
 # state variables and parameters together (the parameters: variables with zero derivative)
 MAX_VARIABLES = 9
 # the largest Gram matrix (rows) of a program: a degree whose flow condition needs more is
 # skipped (84: degree 6 in 6 variables; 8 variables at degree 4: 45)
 MAX_GRAM = 90
+# the unknowns in PSD cones of one program (the triangles of its Gram matrices): a larger one is
+# not solved (2100 took 2 s with Clarabel; 8500, minutes)
+MAX_CONES = 4000
+# the unsafe sets (disjuncts of the negated post) one program separates from init
+MAX_UNSAFE_SETS = 8
 
 
 def sos_available() -> bool:
@@ -164,8 +169,16 @@ class _Program:
                 parts.append(self.times(self.known(e), self.free(d - k)))
         return self.add(*parts)
 
+    @property
+    def size(self) -> int:
+        """The unknowns of the Gram matrices' triangles (the solver's PSD cones)."""
+        return sum(side * (side + 1) // 2 for kind, _, side in self.blocks if kind == "gram")
+
     def solve(self):
-        """The value of every column (a numpy vector) or None when infeasible."""
+        """The value of every column (a numpy vector) or None when infeasible (or larger than
+        MAX_CONES: an interior-point solve of 8500 unknowns in cones took minutes)."""
+        if self.size > MAX_CONES:
+            return None
         import warnings
 
         import cvxpy as cp
@@ -209,9 +222,9 @@ def _certificate(problem: Problem, xs: tuple, d: int, lam: int, sets: tuple):
     B = prog.free(d)
     zero = (0,) * len(xs)
     prog.is_sos(prog.add(B, prog.multiplied(init, d), scales=(-1.0, -1.0)), d)
-    for u in unsafe:
+    for bad in unsafe:
         for dom in domains:
-            rest = prog.multiplied(([u] + list(dom[0]), dom[1]), d)
+            rest = prog.multiplied((list(bad[0]) + list(dom[0]), list(bad[1]) + list(dom[1])), d)
             prog.is_sos(prog.add(B, prog.constant(zero, -1.0), rest, scales=(1, 1, -1)), d)
     dd = _flow_degree(problem, xs, d)
     for o, dom in zip(problem.odes, domains):
@@ -252,53 +265,91 @@ def _with_context(dom: tuple, context: tuple) -> tuple:
             list(dom[1]) + [e for e in context[1] if e not in dom[1]])
 
 
-def sos_guesses(problem: Problem, degrees: tuple = (2, 4), deadline: float | None = None) -> list:
-    """Stage 4: ``B <= 0`` for rounded SOS barrier certificates ([] when cvxpy is missing or
-    the problem is outside the shape: polynomial, conjunctions of comparisons).  The
-    parameters are variables with zero derivative (a robust barrier B(x, p): Prajna and
-    Jadbabaie 2004), their facts (the context) multipliers of every condition.  A degree
-    whose largest Gram matrix has more than MAX_GRAM rows is skipped; no new degree after
-    ``deadline`` (time.monotonic())."""
+def sos_sets(problem: Problem) -> tuple | None:
+    """(variables, init, domains, unsafe) of a problem in the shape of the programs -- state
+    and parameters together at most MAX_VARIABLES, polynomial, conjunctions of comparisons,
+    post without equations -- else None.  Cheap (no cvxpy): whether to start the stage."""
     xs = tuple(problem.state) + tuple(problem.parameters)
-    if not sos_available() or not problem.state or len(xs) > MAX_VARIABLES:
-        return []
-    init = _atoms(problem.init)
-    post = _atoms(problem.post)
-    context = _atoms(problem.context)
-    domains = [_atoms(o.domain) for o in problem.odes]
-    if init is None or post is None or context is None or any(d is None for d in domains) \
-            or post[1]:
-        return []
+    if not problem.state or len(xs) > MAX_VARIABLES:
+        return None
+    try:
+        init = _atoms(problem.init)
+        unsafe = _unsafe_sets(problem.post)
+        context = _atoms(problem.context)
+        domains = [_atoms(o.domain) for o in problem.odes]
+    except ValueError:
+        return None
+    if init is None or unsafe is None or context is None or any(d is None for d in domains):
+        return None
     syms = set(xs)
     if any(not (sympy.sympify(p, strict=True).free_symbols <= syms)
-           for p in init[0] + init[1] + post[0] + context[0] + context[1]):
-        return []
+           for p in init[0] + init[1] + context[0] + context[1]
+           + [q for bad in unsafe for q in bad[0] + bad[1]]):
+        return None
+    if any(not (sympy.sympify(v, strict=True).free_symbols <= syms
+                and o.domain.free_symbols <= syms) for o in problem.odes for v in o.field.values()):
+        return None
+    try:
+        _flow_degree(problem, xs, 2)
+    except sympy.PolynomialError:          # a field that is not polynomial
+        return None
     domains = [_with_context(d, context) for d in domains]
-    unsafe = [-g for g in post[0]]            # post g >= 0 is violated where -g >= 0 (> 0)
+    return xs, init, domains, unsafe
+
+
+def _unsafe_sets(post) -> list | None:
+    """The states outside ``post`` as a union of closed sets, each (inequalities g >= 0,
+    equations e = 0): the disjuncts of the negation's DNF, their strict atoms closed (a
+    barrier B >= 1 on the closure is one on the set).  None when that is not a few
+    conjunctions of comparisons (a disjunct with !=, more than MAX_UNSAFE_SETS)."""
+    bad = atoms_nnf(sympy.Not(post))
+    if bad is sympy.false:
+        return None
+    if len(bad.atoms(sympy.core.relational.Relational)) > 2 * MAX_UNSAFE_SETS:
+        return None
+    dnf = sympy.to_dnf(bad, simplify=False)
+    terms = sympy.Or.make_args(dnf)
+    if len(terms) > MAX_UNSAFE_SETS:
+        return None
     out = []
+    for t in terms:
+        sets = _atoms(t)
+        if sets is None:
+            return None
+        out.append(sets)
+    return out
+
+
+def sos_guesses(problem: Problem, degrees: tuple = (2, 4), deadline: float | None = None) -> list:
+    """Stage sos: ``B <= 0`` for rounded SOS barrier certificates ([] when cvxpy is missing or
+    the problem is outside the shape, ``sos_sets``).  The parameters are variables with zero
+    derivative (a robust barrier B(x, p): Prajna and Jadbabaie 2004), their facts (the
+    context) multipliers of every condition.  A degree whose largest Gram matrix has more than
+    MAX_GRAM rows is skipped; no new program after ``deadline`` (time.monotonic())."""
+    sets = sos_sets(problem)
+    if sets is None or not sos_available():
+        return []
+    xs, init, domains, unsafe = sets
     for d in degrees:
-        try:
-            if _gram_size(len(xs), _flow_degree(problem, xs, d)) > MAX_GRAM:
-                return out
-        except sympy.PolynomialError:
-            return out
+        if _gram_size(len(xs), _flow_degree(problem, xs, d)) > MAX_GRAM:
+            return []
         for lam in (0, 1):
             if deadline is not None and time.monotonic() > deadline:
-                return out
+                return []
             try:
                 coeffs = _certificate(problem, xs, d, lam, (init, domains, unsafe))
             except (sympy.PolynomialError, ImportError):
-                return out
+                return []
             if coeffs:
                 return _rounded_guesses(coeffs, xs, d, lam)
-    return out
+    return []
 
 
 def _rounded_guesses(coeffs: dict, xs: tuple, d: int, lam: int) -> list:
     top = max(abs(c) for c in coeffs.values())
     scaled = {m: c / top for m, c in coeffs.items()}
     out = []
-    for grid in (16, 1024):
+    for grid in (1024, 16):          # the finer first: the coarse one fails more often
         B = rounded_polynomial(scaled, xs, grid=grid)
         if B.free_symbols:
             out.append(Guess(sympy.Le(B, 0, evaluate=False),

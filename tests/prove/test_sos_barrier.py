@@ -75,3 +75,21 @@ def test_the_contained_stage_ends_by_its_limit():
     guesses, note = contained_sos_guesses(P, 0.01)
     assert guesses == [] and "within" in note
     assert time.monotonic() - t0 < 5
+
+
+def test_an_unsafe_box_from_a_negated_conjunction():
+    """post !(box): one unsafe set with four atoms (the negation's DNF has one disjunct)."""
+    pytest.importorskip("cvxpy")
+    from stationkeep_cli.prove.sos_barrier import sos_sets
+    P = barrier_problem({x: y, y: -x - y}, "(x - 3/2)^2 + y^2 <= 1/16",
+                        "!(-3/2 <= x & x <= -1/2 & -3/2 <= y & y <= -1/2)", BOX)
+    xs, init, domains, unsafe = sos_sets(P)
+    assert len(unsafe) == 1 and len(unsafe[0][0]) == 4
+    guesses = sos_guesses(P)
+    assert guesses and not holds(guesses[0].formula, {x: -1, y: -1})
+
+
+def test_outside_the_shape_no_program():
+    from stationkeep_cli.prove.sos_barrier import sos_sets
+    P = barrier_problem({x: y, y: -x}, "x^2 + y^2 <= 1/16", "x^2 + y^2 = 1/16", BOX)
+    assert sos_sets(P) is None                  # the unsafe set (an atom !=) is no closed set
