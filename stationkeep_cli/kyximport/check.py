@@ -429,16 +429,18 @@ class _Planner:
                 return m, r
         return None, None
 
-    def runs(self):
+    def runs(self, exact: bool = False):
         """Sub-plan: a run found by prove/runs.py in some mode (one iteration of a loop, from
         the precondition and the mode's guards, ending where its tests hold).  Returns
         (mode, RunCounterexample) -- a certified one first -- or (None, None).  The search has
         --timeout while the entry's budget lasts, then what is left of it (at least twice the
-        short limit)."""
+        short limit).  ``exact``: only the exact solutions of modes whose field has a closed
+        form (no simulation), with the short limit -- cheap, so it runs before the costly
+        phases."""
         imp = self.imp
         tasks = []
         names = dict(self.names)
-        limit = min(self.timeout, max(2 * self.quick, self.left()))
+        limit = self.quick if exact else min(self.timeout, max(2 * self.quick, self.left()))
         for m in imp.modes:
             if imp.loop:
                 start = sympy.And(self.C, imp.pre, *m.guards)
@@ -449,7 +451,7 @@ class _Planner:
             tasks.append(Task("stationkeep_cli.kyximport.tasks:violating_run",
                               (f"{imp.spec_name}/run/{m.name}", prov, dict(m.field),
                                tuple(self.gens), start, m.domain, post, names, self.backend,
-                               limit), 1.5 * limit, label=f"run/{m.name}",
+                               limit, 0, not exact), 1.5 * limit, label=f"run/{m.name}",
                               on_timeout=lambda limit: None))
         values = yield tasks
         found = [(m, v) for m, v in zip(imp.modes, values)
@@ -482,7 +484,7 @@ class _Planner:
             return self._proved(winner, tried, base)
         # no candidate: is the problem false after all?  A short run first (exact and cheap),
         # then a generated invariant, then simulated runs (numerical integration, costly)
-        refuted, _ = yield from self._counterexample_run(base, simulate=False)
+        refuted, _ = yield from self._counterexample_run(base, simulate=False, exact=True)
         if refuted is not None:
             return refuted
         winner = yield from self._deepened(tried, given=True)
@@ -624,19 +626,22 @@ class _Planner:
                        reason=f"invariant {self.text(winner.invariant)} from {winner.source}",
                        **base)
 
-    def _counterexample_run(self, base: dict, short: bool = True, simulate: bool = True):
+    def _counterexample_run(self, base: dict, short: bool = True, simulate: bool = True,
+                            exact: bool = False):
         """Sub-plan: a real counterexample run (``short``: of short duration, exactly by LZZ;
-        ``simulate``: by prove/runs.py, certified when the ODE has a closed form); returns (a
-        false Outcome or None, the (mode, run) seen violating post in simulation only, or
-        None)."""
+        ``simulate``: by prove/runs.py, certified when the ODE has a closed form; ``exact``
+        instead: only the exact solutions of closed forms, cheaply); returns (a false Outcome
+        or None, the (mode, run) seen violating post in simulation only, or None)."""
         imp = self.imp
         if imp.sequence or imp.over_approximates:   # its runs are not the entry's
             return None, None
         short = short and self.use_lzz
-        subs = ([self.short_runs()] if short else []) + ([self.runs()] if simulate else [])
+        searched = simulate or exact
+        subs = ([self.short_runs()] if short else []) + \
+            ([self.runs(exact=exact)] if searched else [])
         found = list((yield from parallel(subs))) if subs else []
         m, r = found.pop(0) if short else (None, None)
-        rm, run = found.pop(0) if simulate else (None, None)
+        rm, run = found.pop(0) if searched else (None, None)
         if rm is not None and run.certified:
             # a time-rescaled field (convert: its premise 'L > 0' proved) reaches the same
             # states at other times: the state is a real counterexample, the time is not

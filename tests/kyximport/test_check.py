@@ -187,3 +187,35 @@ def test_a_generator_whose_obligations_time_out_leaves_the_entry_unknown(monkeyp
     # (or, on a loaded machine, its budget ran out first: the same verdict)
     assert ("obligations hit their time limit" in o.reason
             or "stopped by its time budget" in o.reason), o.reason
+
+
+EXACT_RUNS = r"""
+ArchiveEntry "decay below a half (false)"
+ProgramVariables Real x; End.
+Problem x = 1 -> [{x' = -x}] x > 1/2 End.
+End.
+
+ArchiveEntry "a heater passes 21 before it leaves its domain (false)"
+ProgramVariables Real x; End.
+Problem x = 20 -> [{x' = 30 - x & x <= 22}] x <= 21 End.
+End.
+
+ArchiveEntry "decay stays positive (true)"
+ProgramVariables Real x; End.
+Problem x = 1 -> [{x' = -x}] x > 0 End.
+End.
+"""
+
+
+def test_an_exact_closed_form_run_refutes_before_an_invariant_is_generated(monkeypatch):
+    from stationkeep_cli.kyximport import check as check_mod
+
+    def never(self, tried):
+        raise AssertionError("the generator ran")
+        yield  # pragma: no cover
+
+    monkeypatch.setattr(check_mod._Planner, "_generated", never)
+    out = outcomes(EXACT_RUNS, timeout=5.0)
+    assert [o.verdict for o in out] == ["false", "false", "proved"]
+    assert out[0].premise == "run/flow" and "linear closed form" in out[0].reason
+    assert out[1].counterexample == {"x": "20"}
