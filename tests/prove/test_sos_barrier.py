@@ -73,7 +73,7 @@ def test_the_contained_stage_ends_by_its_limit():
                         "(x + 1)^2 + (y + 1)^2 > 1/16", BOX)
     t0 = time.monotonic()
     guesses, note = contained_sos_guesses(P, 0.01)
-    assert guesses == [] and "within" in note
+    assert guesses == [] and note.startswith("stage sos"), note
     assert time.monotonic() - t0 < 5
 
 
