@@ -85,8 +85,10 @@ MAX_LZZ_VARIABLES = 4
 # seconds in all (then only the levels that init fixes)
 INTEGRAL_LEVEL_SECONDS = 4.0
 # the SOS barrier programs (stage sos) run in a contained child killed after at most this many
-# seconds (and no later than the generator's deadline)
-SOS_SECONDS = 12.0
+# seconds, and at most SOS_SHARE of the generator's time left (the certificate still has to
+# be proved, and the later stages need their turn)
+SOS_SECONDS = 8.0
+SOS_SHARE = 0.5
 # a problem of independent parts (components.py): the parts' generations together may use this
 # share of the time left (the rest: the stages on the whole problem)
 PARTS_SHARE = 0.6
@@ -151,6 +153,7 @@ class _Generation:
         self.given = tuple(given)
         self.accepted: list = []
         self.pending: list = []
+        self.tried_under: dict = {}        # id(guess) -> (methods, conjuncts accepted) last tried
         self.seen: set = set()
         self.out = Generated((), False)
         self._darboux = None
@@ -202,7 +205,7 @@ class _Generation:
                                       "(pip install 'skverify[sos]')")
                 return []
             seconds = SOS_SECONDS if self.deadline is None else \
-                min(SOS_SECONDS, max(0.0, self.deadline - time.monotonic()))
+                min(SOS_SECONDS, SOS_SHARE * max(0.0, self.deadline - time.monotonic()))
             guesses, note = contained_sos_guesses(P, seconds)
             if note:
                 self.out.notes.append(note)
@@ -264,10 +267,17 @@ class _Generation:
         whether one was accepted."""
         cut = [c.formula for c in self.accepted]
         self.passes += 1
-        todo, still, progress = list(self.pending), [], False
+        # a guess already tried by these methods under this very cut would meet the same
+        # premises again (a later stage's pass, no conjunct accepted since): left pending
+        now = (methods, len(self.accepted))
+        todo = [g for g in self.pending if self.tried_under.get(id(g)) != now]
+        still = [g for g in self.pending if self.tried_under.get(id(g)) == now]
+        progress = False
         size = chunk or max(1, len(todo))
         while todo:
             group, todo = todo[:size], todo[size:]
+            for g in group:
+                self.tried_under[id(g)] = now
             outcomes = yield from parallel([self.mode_plans(g, cut, methods) for g in group])
             for g, outs in zip(group, outcomes):
                 if self.accept(g, outs, methods):

@@ -37,8 +37,9 @@ MAX_VARIABLES = 9
 # skipped (84: degree 6 in 6 variables; 8 variables at degree 4: 45)
 MAX_GRAM = 90
 # the unknowns in PSD cones of one program (the triangles of its Gram matrices): a larger one is
-# not solved (2100 took 2 s with Clarabel; 8500, minutes)
-MAX_CONES = 4000
+# not solved (Clarabel, measured on 2 loaded cores: 900 about 1 s; 1900 at 8 variables and 2300
+# over 12 s, no certificate; 8500, minutes)
+MAX_CONES = 1500
 # the unsafe sets (disjuncts of the negated post) one program separates from init
 MAX_UNSAFE_SETS = 8
 

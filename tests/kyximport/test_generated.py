@@ -145,4 +145,4 @@ def test_pinned_parameters_the_true_barrier_problem_proved_the_false_not():
                                  hints=False, inline=True)
     damped, growth = outcomes
     assert damped.verdict == "proved", damped.reason
-    assert growth.verdict not in ("proved",), growth.reason
+    assert growth.verdict == "false", growth.reason       # x' = x from x = 1: exact run
