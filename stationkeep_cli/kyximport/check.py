@@ -100,6 +100,9 @@ QUICK_MIN_S = 0.5
 # after this many times --timeout, at most what is left of ENTRY_BUDGET (its worker is killed at
 # about twice that)
 GENERATION_BUDGET = 4
+# the short counterexample runs (exact, LZZ's Lie chains) of a problem with this many symbols
+# or more (pinned parameters not counted) get one --timeout, fewer get two
+SHORT_RUN_SYMBOLS = 5
 # a first-order premise H -> B_1 & ... & B_n is decided part by part (H -> B_i) when it has at
 # most this many parts (more: as one obligation)
 MAX_PARTS = 24
@@ -412,6 +415,9 @@ class _Planner:
         """Sub-plan: a real counterexample run of short duration in some mode."""
         imp = self.imp
         tasks = []
+        # the Lie chains of many symbols are rarely built in time (a 6-variable one ran into
+        # its 10 s limit on every entry): one --timeout from SHORT_RUN_SYMBOLS on
+        limit = (2 if len(imp.ring) < SHORT_RUN_SYMBOLS else 1) * self.timeout
         for m in imp.modes:
             start = sympy.And(imp.pre, *m.guards) if imp.loop else imp.pre
             prov = Provenance("kyx", lemma=imp.spec_name, premise="refute-run", mode=m.name)
@@ -420,7 +426,7 @@ class _Planner:
                                f"no run of {m.name} from the precondition leaves the "
                                f"postcondition at once", prov, dict(m.field), tuple(self.gens),
                                start, m.domain, sympy.And(*m.after), imp.post, self.backend,
-                               self.timeout), 2 * self.timeout, label=f"refute/{m.name}"))
+                               self.timeout), limit, label=f"refute/{m.name}"))
         values = yield tasks
         for m, v in zip(imp.modes, values):
             r = _result_of(v, m.name)
@@ -562,8 +568,14 @@ class _Planner:
         if cand is None:
             return None, f"no invariant generated: {out['reason']}"
         self.imp.candidates.append(cand)
-        res = yield from self.candidate(cand, len(self.imp.candidates), deep=True,
-                                        phase="generation")
+        n = len(self.imp.candidates)
+        # its parts were proved by the generator at the short limit: the cheap rules at that
+        # limit first, every rule at the full one only when they do not suffice
+        res = (False,)
+        if all("lzz" not in rule for proofs in out.get("proofs", ()) for rule in proofs.values()):
+            res = yield from self.candidate(cand, n, phase="generation")
+        if not res[0]:
+            res = yield from self.candidate(cand, n, deep=True, phase="generation")
         tried.append((cand, res))
         return (cand, "") if res[0] else (None, "the generated invariant is not proved here")
 
