@@ -362,7 +362,7 @@ def invariance(ode, inv, prefix: str, provenance: Provenance, backend: str, time
     from ..prove.invariance import invariance_plan
     deadline = _time.monotonic() + budget
     plan = invariance_plan(ode, inv, prefix=prefix, provenance=provenance, method=method,
-                           text=_not_printed)
+                           text=_not_printed, deadline=deadline, premise_seconds=timeout)
     unknown_s = 0.0
     used: set = set()
     states: list = []         # the last states that falsified a premise of this search
@@ -384,7 +384,7 @@ def invariance(ode, inv, prefix: str, provenance: Provenance, backend: str, time
                 t0 = _time.monotonic()
                 r = refuted_by(ob, states + seeds)
                 if r is None:
-                    r = _discharge(ob, backend, min(timeout, left))
+                    r = _discharge(ob, backend, min(timeout, left, ob.time_limit or left))
                 if r.verdict is Verdict.UNKNOWN:
                     unknown_s += _time.monotonic() - t0
                 elif r.verdict is Verdict.REFUTED and r.counterexample:

@@ -22,6 +22,16 @@ at the first that holds:
 6. ``lzz``: the complete Liu-Zhan-Zhao criterion (``lzz.py``): two conditions whose universal
    closures are valid iff ``I`` is invariant.
 
+Time (with a deadline): a premise of rules 2-4 that no solver decides does not starve the rules
+after it -- their first tries in a pass share the time left (``FIRST_SHARES``: the premises'
+``time_limit``), and a premise cut off there is tried again with the whole limit before LZZ;
+LZZ's conditions are
+built only in the time left (measured on the published nonlinear suite: the searches that ran
+out of time spent it building LZZ's conditions, not deciding the other rules' premises).
+
+One piece (about 650 lines): the rules share one search state (its cuts, memo, attempts and
+clock), and the rules' premises are built by it.
+
 Each rule's premises are obligations with ids ``<prefix>/<rule>/<premise>`` (``<prefix>/cut<k>/
 <rule>/<premise>`` inside a cut chain).  A premise that fails says only that its rule does not
 apply: the set may still be invariant.  The LZZ conditions are exact, so their failure is a state
@@ -30,7 +40,8 @@ never reach it.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import time
+from dataclasses import dataclass, field, replace
 from typing import Callable, Generator, Mapping
 
 import sympy
@@ -60,6 +71,14 @@ MAX_DEGREE = 120
 # child.  Fewer symbols: built in this process with no limit (cheap)
 LZZ_CHILD_SYMBOLS = 4
 LZZ_BUILD_SECONDS = 8.0
+# with a deadline, the build of LZZ's conditions keeps this much of the time left for deciding
+# them (a build cut off there is unknown: the search ends with what it has, not killed)
+LZZ_DECIDE_SECONDS = 1.0
+# with a deadline and a premise time limit, the first try of dI and dbx in a pass takes at
+# most 1/3 and 1/2 of the time left (its obligations' ``time_limit``), so that a premise no
+# solver decides does not starve the rules after it (barrier); a premise cut off there
+# (unknown) is tried again with the whole limit before LZZ
+FIRST_SHARES = {"dI": 1 / 3, "dbx": 1 / 2}
 
 
 @dataclass(frozen=True)
@@ -295,8 +314,11 @@ class _Search:
     """The state of one invariance search (see ``invariance_plan``)."""
 
     def __init__(self, ode: ODE, inv, prefix: str, provenance: Provenance, method: str,
-                 text: Callable):
+                 text: Callable, deadline: float | None = None,
+                 premise_seconds: float | None = None):
         self.ode = ode
+        self.deadline = deadline
+        self.premise_seconds = premise_seconds
         self.inv = inv
         self.prefix = prefix
         self.provenance = provenance
@@ -407,11 +429,17 @@ class _Search:
             fwd, bwd = _lzz_conditions(self.ode, self.gens, S, H)
         else:
             from ..backends.procs import bounded_call
-            answer = bounded_call(_lzz_conditions, (self.ode, self.gens, S, H),
-                                  LZZ_BUILD_SECONDS)
+            limit = LZZ_BUILD_SECONDS
+            if self.deadline is not None:
+                left = self.deadline - time.monotonic() - LZZ_DECIDE_SECONDS
+                if left <= 0.1:
+                    self.lzz_not_built = True
+                    return None, "no time left to build its conditions"
+                limit = min(limit, left)
+            answer = bounded_call(_lzz_conditions, (self.ode, self.gens, S, H), limit)
             if answer[0] == "timeout":
                 self.lzz_not_built = True
-                return None, f"its conditions were not built within {LZZ_BUILD_SECONDS:g} s"
+                return None, f"its conditions were not built within {limit:.3g} s"
             if answer[0] != "ok":           # the build failed: no verdict either
                 self.lzz_not_built = True
                 return None, f"its conditions were not built: {answer[1]}"
@@ -445,21 +473,7 @@ class _Search:
         while len(proved) < n:
             passes += 1
             before = len(proved)
-            # one rule per batch: a conjunct proved by a rule is not tried by the next one, and
-            # the next sees it cut into the domain
-            for rules in (("dW",), ("dI",), ("dbx",), ("barrier",)):
-                rules = [r for r in rules if r in allowed]
-                todo = [(k, r, made) for k in range(n) if k not in proved for r in rules
-                        if self.first_try(tried, k, r, proved)
-                        and (made := self.cheap(r, k, proved, passes)) is not None]
-                if not todo:
-                    continue
-                results = yield [o for _, _, (o, _) in todo]
-                atts = self.record([o for _, _, (o, _) in todo], results, [r for _, r, _ in todo])
-                for (k, r, (o, step)), att in zip(todo, atts):
-                    if k not in proved and att.result.verdict is Verdict.PROVED:
-                        proved[k] = (step, [att])
-                self._note_failures(todo, atts, proved)
+            yield from self.cheap_pass(allowed, tried, proved, passes)
             if len(proved) == n:
                 break
             if len(proved) > before:
@@ -507,6 +521,61 @@ class _Search:
         self.failures.append(("lzz", bad, ""))
         return self.failure(unknown=bad.result.verdict is not Verdict.REFUTED,
                             whole_set_lzz=True)
+
+    def cheap_pass(self, allowed: set, tried: dict, proved: dict, passes: int) -> Generator:
+        """One pass of the cheap rules over the conjuncts not yet proved (adding to
+        ``proved``), one rule per batch: a conjunct proved by a rule is not tried by the next
+        one, and the next sees it cut into the domain.  The premises cut off by their share
+        of the time are tried again at the end of a pass that proved nothing."""
+        n = len(self.parts)
+        before = len(proved)
+        cut: list = []
+        for rule in ("dW", "dI", "dbx", "barrier"):
+            if rule not in allowed:
+                continue
+            todo = [(k, rule, made) for k in range(n) if k not in proved
+                    if self.first_try(tried, k, rule, proved)
+                    and (made := self.cheap(rule, k, proved, passes)) is not None]
+            if not todo:
+                continue
+            batch = self.shared([o for _, _, (o, _) in todo], rule)
+            results = yield batch
+            atts = self.record(batch, results, [rule] * len(todo))
+            for (k, _r, (_o, step)), att in zip(todo, atts):
+                if k not in proved and att.result.verdict is Verdict.PROVED:
+                    proved[k] = (step, [att])
+                elif att.obligation.time_limit is not None \
+                        and att.result.verdict is Verdict.UNKNOWN:
+                    cut.append((k, rule, (att.obligation, step)))
+            self._note_failures(todo, atts, proved)
+        if len(proved) == before and cut:
+            yield from self.again(cut, proved)
+
+    def shared(self, obligations: list, rule: str) -> list:
+        """A rule's first tries in a pass, each with its share of the time left as its
+        ``time_limit`` when that is below the driver's limit (``FIRST_SHARES``)."""
+        share = FIRST_SHARES.get(rule)
+        if share is None or self.deadline is None or not self.premise_seconds:
+            return obligations
+        limit = share * (self.deadline - time.monotonic())
+        if limit >= self.premise_seconds:
+            return obligations
+        return [replace(o, time_limit=max(limit, 0.05)) for o in obligations]
+
+    def again(self, cut: list, proved: dict) -> Generator:
+        """The premises cut off by their share, tried again (conjuncts still unproved, in
+        order) with the driver's whole limit when that is now longer (at least 1.5 times)."""
+        limit = min(self.premise_seconds, self.deadline - time.monotonic())
+        todo = [(k, r, (replace(o, time_limit=None), step)) for k, r, (o, step) in cut
+                if k not in proved and limit >= 1.5 * o.time_limit]
+        if not todo:
+            return
+        obs = [o for _, _, (o, _) in todo]
+        results = yield obs
+        atts = self.record(obs, results, [r for _, r, _ in todo])
+        for (k, r, (o, step)), att in zip(todo, atts):
+            if k not in proved and att.result.verdict is Verdict.PROVED:
+                proved[k] = (step, [att])
 
     @staticmethod
     def first_try(tried: dict, k: int, rule: str, proved: dict) -> bool:
@@ -576,10 +645,16 @@ class _Search:
 
 
 def invariance_plan(ode: ODE, inv, *, prefix: str, provenance: Provenance,
-                    method: str = "auto", text: Callable | None = None) -> Generator:
+                    method: str = "auto", text: Callable | None = None,
+                    deadline: float | None = None,
+                    premise_seconds: float | None = None) -> Generator:
     """A plan (see ``plans``) that decides ``inv & Q -> [x' = f & Q] inv`` by the rules of the
     module docstring; returns an :class:`InvarianceOutcome`.  ``method`` forces one rule
-    (``METHODS``); ``text`` prints formulas in descriptions (default ``to_infix``)."""
+    (``METHODS``); ``text`` prints formulas in descriptions (default ``to_infix``);
+    ``deadline`` (``time.monotonic()``): when the driver stops deciding, and
+    ``premise_seconds``: its time limit per premise (with both, the rules share the time:
+    see the module docstring)."""
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r} (expected one of {', '.join(METHODS)})")
-    return _Search(ode, inv, prefix, provenance, method, text or to_infix).plan()
+    return _Search(ode, inv, prefix, provenance, method, text or to_infix, deadline,
+                   premise_seconds).plan()

@@ -162,6 +162,96 @@ def test_lzz_over_many_symbols_is_built_in_a_child_and_a_cut_off_build_is_unknow
     assert ok.proved and "lzz" in ok.rule
     assert not bad.proved and not bad.unknown
     monkeypatch.setattr(invariance, "LZZ_BUILD_SECONDS", 1e-6)
+    invariance._FLOWS.clear()       # (the flow built above would answer at once from memory)
     cut = run_plan(plan(field, sympy.And(x > 0, y > 0, z > 0, w > 0), method="lzz"))
     assert not cut.proved and cut.unknown
     assert "not built within" in cut.failure_text()
+
+
+def test_a_premise_no_solver_decides_does_not_starve_the_barrier():
+    """With a deadline and a premise limit, dI's first try gets a third of the time left and
+    dbx's half of the rest (their obligations' time_limit), so the barrier premise after them
+    is still decided with the whole limit."""
+    import time
+
+    from stationkeep_cli.backends.base import Result
+    from stationkeep_cli.prove.plans import drive
+
+    from .conftest import InProcessZ3
+
+    z3 = InProcessZ3()
+    seen = []
+
+    class SlowDI:       # dI's and dbx's premises "take" their whole limit: unknown
+        def decide(self, obligations):
+            out = []
+            for ob in obligations:
+                seen.append((ob.id, ob.time_limit))
+                if "/dI/" in ob.id or "/dbx/" in ob.id:
+                    out.append(Result(ob.id, "-", Verdict.UNKNOWN, None, "time limit"))
+                else:
+                    out.append(z3.decide([ob])[0])
+            return out
+
+    # x^2 + y^2 <= 1 under a spiral inward: dI holds too, but the test's solver never says so
+    field = {x: -x + y, y: -x - y}
+    p = invariance_plan(ODE(field), x ** 2 + y ** 2 <= 1, prefix="t", provenance=PROV,
+                        deadline=time.monotonic() + 6, premise_seconds=5)
+    out = drive(p, SlowDI())
+    assert out.proved and out.rule == "barrier"
+    di = [limit for i, limit in seen if "/dI/" in i]
+    dbx = [limit for i, limit in seen if "/dbx/" in i]
+    assert di and di[0] is not None and di[0] <= 2.1          # a third of ~6 s
+    assert dbx and dbx[0] is not None and dbx[0] <= 3.1       # half of what is left
+    assert all(limit is None for i, limit in seen if "/barrier/" in i)
+    # without the deadline nothing is cut: the driver's limit for every premise
+    seen.clear()
+    out = drive(plan(field, x ** 2 + y ** 2 <= 1), SlowDI())
+    assert out.proved and all(limit is None for _, limit in seen)
+
+
+def test_a_cut_off_premise_is_tried_again_with_the_whole_limit():
+    import time
+
+    from stationkeep_cli.backends.base import Result
+    from stationkeep_cli.prove.plans import drive
+
+    from .conftest import InProcessZ3
+
+    z3 = InProcessZ3()
+    limits = []
+
+    class NeedsTime:    # dI's premise is proved only with 3 s or more, dbx's never
+        def decide(self, obligations):
+            out = []
+            for ob in obligations:
+                if "/dbx/" in ob.id or "/barrier/" in ob.id:
+                    out.append(Result(ob.id, "-", Verdict.UNKNOWN, None, "held back"))
+                    continue
+                if "/dI/" in ob.id:
+                    limits.append(ob.time_limit)
+                    if ob.time_limit is not None and ob.time_limit < 3:
+                        out.append(Result(ob.id, "-", Verdict.UNKNOWN, None, "time limit"))
+                        continue
+                out.append(z3.decide([ob])[0])
+            return out
+
+    p = invariance_plan(ODE({x: -x}), x ** 2 <= 1, prefix="t", provenance=PROV,
+                        deadline=time.monotonic() + 9, premise_seconds=5)
+    out = drive(p, NeedsTime())
+    assert out.proved and out.rule == "dI"
+    assert len(limits) == 2 and limits[0] < 3 and limits[1] is None
+
+
+def test_lzz_is_built_only_in_the_time_left(run_plan):
+    """With the deadline (almost) reached, LZZ's conditions over 4+ symbols are not built:
+    the search ends unknown, not killed and not 'not proved'."""
+    import time
+    w = sympy.Symbol("w")
+    field = {x: x * (1 - y), y: y * (x - 1), z: 0, w: 0}
+    p = invariance_plan(ODE(field), sympy.And(x > 0, y > 0, z > 0, w > 0), prefix="t",
+                        provenance=PROV, method="lzz", deadline=time.monotonic() + 0.5,
+                        premise_seconds=5)
+    out = run_plan(p)
+    assert not out.proved and out.unknown
+    assert "no time left" in out.failure_text()
