@@ -32,7 +32,8 @@ from fractions import Fraction
 
 import sympy
 
-from ..maths.sos import Certificate, degree, monomials, plus, project_gram, scaled, times
+from ..maths.sos import (Certificate, basis_size, degree, monomials, plus, project_gram,
+                          scaled, times)
 from ..maths.terms import rational_terms
 
 __all__ = ["sos_available", "sos_suits", "sos_proof", "proved_by_sos", "part_proved_by_sos", "MAX_SYMBOLS",
@@ -153,7 +154,7 @@ def _problems(f) -> list | None:
         if not ineqs:
             return None
         d0 = _degrees({}, ineqs, eqs)[0]
-        if d0 > MAX_DEGREE or len(monomials(len(syms), d0 // 2)) > MAX_BASIS:
+        if d0 > MAX_DEGREE or basis_size(len(syms), d0 // 2) > MAX_BASIS:
             return None
         out.append((syms, ineqs, eqs))
     return out
@@ -357,7 +358,7 @@ def _clause_proof(syms: tuple, ineqs: list, eqs: list, deadline: float) -> str |
     es = [_normalised(e) for e in eqs]
     d0 = _degrees({}, gs, es)[0]
     raises = [r for r in (0, 2) if d0 + r <= MAX_DEGREE
-              and len(monomials(n, (d0 + r) // 2)) <= MAX_BASIS]
+              and basis_size(n, (d0 + r) // 2) <= MAX_BASIS]
     for raised in raises:
         for products in (False, True)[:1 + (len(gs) > 1)]:
             for f, strict in gs[:MAX_TARGETS]:

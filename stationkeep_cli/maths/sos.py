@@ -21,22 +21,33 @@ monomial and the last pivot of its LDL^T is positive, so ``sigma_0 >= that pivot
 """
 from __future__ import annotations
 
-import itertools
+import math
 from dataclasses import dataclass
 from fractions import Fraction
 
-__all__ = ["monomials", "times", "plus", "scaled", "degree", "gram_polynomial", "ldl_pivots",
+__all__ = ["monomials", "basis_size", "times", "plus", "scaled", "degree", "gram_polynomial", "ldl_pivots",
            "is_psd", "project_gram", "Certificate"]
 
 
 def monomials(n: int, max_degree: int, min_degree: int = 0) -> list:
     """The exponent tuples of the monomials in ``n`` symbols of degree ``min_degree`` to
-    ``max_degree``, highest degree first, the constant monomial (if any) last."""
+    ``max_degree``, highest degree first (within a degree: lexicographically descending), the
+    constant monomial (if any) last."""
     out = []
     for d in range(max_degree, min_degree - 1, -1):
-        out += sorted((m for m in itertools.product(range(d + 1), repeat=n) if sum(m) == d),
-                      reverse=True)
+        out += _of_degree(n, d)
     return out
+
+
+def _of_degree(n: int, d: int) -> list:
+    if n == 0:
+        return [()] if d == 0 else []
+    return [(k,) + rest for k in range(d, -1, -1) for rest in _of_degree(n - 1, d - k)]
+
+
+def basis_size(n: int, max_degree: int) -> int:
+    """``len(monomials(n, max_degree))``, counted, not listed."""
+    return math.comb(n + max_degree, n) if max_degree >= 0 else 0
 
 
 def _add_exp(a: tuple, b: tuple) -> tuple:
