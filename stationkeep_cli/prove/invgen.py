@@ -80,7 +80,8 @@ STAGES = ("atoms", "sos", "integrals", "darboux", "lyapunov", "factors", "spaces
 CHEAP_METHODS = ("dW", "dI", "darboux", "barrier")
 # LZZ's conditions (Lie chains, Groebner bases) are built in this process, with no deadline:
 # only tried on systems with at most this many state variables and parameters
-MAX_LZZ_VARIABLES = 4
+MAX_LZZ_VARIABLES = 2      # (3 symbols, a cubic field: a Groebner basis of its Lie chain ran
+                           # past the generator's deadline into its worker's kill, 45 s)
 # the queries that suggest the levels of the first integrals over init: at most this many
 # seconds in all (then only the levels that init fixes)
 INTEGRAL_LEVEL_SECONDS = 4.0
