@@ -207,6 +207,14 @@ CASES += [
          note="x <= 0 under x' = -1 - x^2: the flow points inward on x = 0"),
     Case("barrier-tangent", "x^2 - 1 = 0 & y >= 0 -> -2*x*y < 0", False, "barrier",
          note="false at y = 0, where the flow is tangent to x^2 = 1"),
+    # shaped for the SOS stage (backends/sos.py) too: a certificate of the true one exists,
+    # none of the false ones (their only counterexamples: irrational, or a single point)
+    Case("barrier-spiral-in", "x^2 + y^2 - 1 = 0 -> 2*x*(-x + y) + 2*y*(-x - y) < 0", True,
+         "barrier"),
+    Case("barrier-tangent-irrational", "x^2 + y^2 - 1 = 0 -> 2*x*(-x + y) + 2*y*(x - y) < 0",
+         False, "barrier", note="p' = -2*(x - y)^2: 0 at x = y = sqrt(2)/2 only"),
+    Case("impl-motzkin-below", "x^4*y^2 + x^2*y^4 - 3*x^2*y^2 + 999/1000 >= 0", False,
+         "implication", note="Motzkin's polynomial minus 1/1000: -1/1000 at x = y = 1"),
 ]
 
 # -- a transition's premise (issue 13): inv_from & domain & guard -> inv_to[reset] -------------
