@@ -74,7 +74,7 @@ __all__ = ["Problem", "Guess", "Conjunct", "Generated", "generation_plan", "STAG
 # sos right after atoms: on the barrier-type problems (a small init, an unsafe set, a domain
 # box) it is the stage that closes, and the later ones (Darboux searches, Lyapunov level
 # queries, factors, equilibria) ate the budget before it; a problem outside its shape skips it
-# at once (sos_sets)
+# at once (sos_target)
 STAGES = ("atoms", "sos", "integrals", "darboux", "lyapunov", "factors", "spaces", "equilibria")
 # the rules tried on every candidate of a stage; LZZ (complete, dearer) once every stage is done
 CHEAP_METHODS = ("dW", "dI", "darboux", "barrier")
@@ -198,8 +198,8 @@ class _Generation:
         if stage == "equilibria":
             return equilibria_guesses(P, self.deadline)
         if stage == "sos":
-            from .sos_barrier import contained_sos_guesses, sos_available, sos_sets
-            if sos_sets(P) is None:
+            from .sos_barrier import contained_sos_guesses, sos_available, sos_target
+            if sos_target(P) is None:
                 return []
             if not sos_available():
                 self.out.notes.append("stage sos skipped: cvxpy is not installed "

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from dataclasses import replace
 from math import comb
 
 import sympy
@@ -29,7 +30,8 @@ import sympy
 from ..maths.lie import atoms_nnf, lie_derivative
 from .invariant_candidates import Guess, Problem, rounded_polynomial
 
-__all__ = ["sos_available", "sos_sets", "sos_guesses", "contained_sos_guesses"]
+__all__ = ["sos_available", "sos_sets", "sos_target", "vertex_problem", "sos_guesses",
+           "contained_sos_guesses"]
 
 # state variables and parameters together (the parameters: variables with zero derivative)
 MAX_VARIABLES = 9
@@ -42,6 +44,8 @@ MAX_GRAM = 90
 MAX_CONES = 1500
 # the unsafe sets (disjuncts of the negated post) one program separates from init
 MAX_UNSAFE_SETS = 8
+# parameters in a box, affine in the fields: at most this many vertices (one flow condition each)
+MAX_VERTICES = 16
 
 
 def sos_available() -> bool:
@@ -321,16 +325,95 @@ def _unsafe_sets(post) -> list | None:
     return out
 
 
+def vertex_problem(problem: Problem) -> Problem | None:
+    """The problem with its parameters at the vertices of their box, one ODE per vertex, or
+    None: when every parameter has a lower and an upper bound in the context, occurs nowhere
+    but in the fields and there affinely (total degree <= 1 in the parameters), and there are at
+    most MAX_VERTICES vertices.  Then for a B(x) of the state alone, L_f(B) is affine in the
+    parameters at each x, so ``L_f(B) <= lambda*B`` on the box holds iff it holds at every
+    vertex: a robust barrier over the box from programs in the state alone (a candidate,
+    still proved with the parameters' facts as context)."""
+    ps = tuple(problem.parameters)
+    if not ps or 2 ** len(ps) > MAX_VERTICES:
+        return None
+    bounds = _parameter_box(problem.context, ps)
+    if bounds is None:
+        return None
+    pset = set(ps)
+    if (problem.post.free_symbols | set().union(*[o.domain.free_symbols for o in problem.odes])) \
+            & pset:
+        return None
+    try:
+        if any(sympy.Poly(v, *ps).total_degree() > 1 for o in problem.odes
+               for v in o.field.values()):
+            return None
+    except sympy.PolynomialError:
+        return None
+    init = [a for a in sympy.And.make_args(problem.init) if not (a.free_symbols & pset)]
+    if len(init) + sum(1 for a in sympy.And.make_args(problem.init) if a.free_symbols <= pset) \
+            != len(sympy.And.make_args(problem.init)):
+        return None                        # an atom of init mixes state and parameters
+    odes = tuple(replace(o, field={x: sympy.expand(v.xreplace(dict(zip(ps, corner))))
+                                   for x, v in o.field.items()}, context=sympy.true)
+                 for o in problem.odes
+                 for corner in itertools.product(*[bounds[p] for p in ps]))
+    return replace(problem, odes=odes, init=sympy.And(*init), context=sympy.true,
+                   parameters=())
+
+
+def _parameter_box(context, ps: tuple) -> dict | None:
+    """p -> (lower, upper) rationals from the context's atoms ``c*p + d >= 0``, or None when
+    some parameter lacks a bound (or an atom over parameters is not such a bound)."""
+    atoms = _atoms(context)
+    if atoms is None or atoms[1]:
+        return None
+    lo: dict = {}
+    hi: dict = {}
+    for g in atoms[0]:
+        fs = g.free_symbols
+        if len(fs) != 1 or not (fs <= set(ps)):
+            return None
+        (p,) = fs
+        poly = sympy.Poly(g, p)
+        if poly.degree() != 1:
+            return None
+        c, d = poly.all_coeffs()
+        if not (c.is_Rational and d.is_Rational):
+            return None
+        bound = -d / c
+        if c > 0:
+            lo[p] = max(lo.get(p, bound), bound)
+        else:
+            hi[p] = min(hi.get(p, bound), bound)
+    if any(p not in lo or p not in hi or lo[p] > hi[p] for p in ps):
+        return None
+    return {p: (lo[p], hi[p]) if lo[p] != hi[p] else (lo[p],) for p in ps}
+
+
+def sos_target(problem: Problem) -> tuple | None:
+    """(the problem the programs are written for, its sos_sets): the vertex problem where
+    there is one (smaller: B in the state alone), else the problem itself; None outside the
+    shape."""
+    vertices = vertex_problem(problem)
+    if vertices is not None:
+        sets = sos_sets(vertices)
+        if sets is not None:
+            return vertices, sets
+    sets = sos_sets(problem)
+    return None if sets is None else (problem, sets)
+
+
 def sos_guesses(problem: Problem, degrees: tuple = (2, 4), deadline: float | None = None) -> list:
     """Stage sos: ``B <= 0`` for rounded SOS barrier certificates ([] when cvxpy is missing or
-    the problem is outside the shape, ``sos_sets``).  The parameters are variables with zero
-    derivative (a robust barrier B(x, p): Prajna and Jadbabaie 2004), their facts (the
-    context) multipliers of every condition.  A degree whose largest Gram matrix has more than
-    MAX_GRAM rows is skipped; no new program after ``deadline`` (time.monotonic())."""
-    sets = sos_sets(problem)
-    if sets is None or not sos_available():
+    the problem is outside the shape, ``sos_target``).  Parameters in a box that enter the
+    fields affinely: the box's vertices (``vertex_problem``); other parameters are variables
+    with zero derivative (a robust barrier B(x, p): Prajna and Jadbabaie 2004), their facts
+    (the context) multipliers of every condition.  A degree whose largest Gram matrix has more
+    than MAX_GRAM rows is skipped; no new program after ``deadline`` (time.monotonic())."""
+    target = sos_target(problem)
+    if target is None or not sos_available():
         return []
-    xs, init, domains, unsafe = sets
+    problem, (xs, init, domains, unsafe) = target
     for d in degrees:
         if _gram_size(len(xs), _flow_degree(problem, xs, d)) > MAX_GRAM:
             return []

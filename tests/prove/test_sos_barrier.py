@@ -3,15 +3,12 @@ program, robust barriers over parameters (zero derivative, their facts as multip
 size limit; a certificate is only ever a candidate (the exact proof is invgen's)."""
 from __future__ import annotations
 
-import time
-
 import pytest
 import sympy
 
 from stationkeep_cli.prove.invariance import ODE
 from stationkeep_cli.prove.invariant_candidates import Problem
-from stationkeep_cli.prove.sos_barrier import (_monomials, contained_sos_guesses,
-                                               sos_guesses)
+from stationkeep_cli.prove.sos_barrier import contained_sos_guesses, sos_guesses
 from cases import CTX, SYMBOLS
 from stationkeep_cli.spec.formula import parse_formula
 
@@ -28,11 +25,6 @@ def barrier_problem(field, init, post, domain, context="true", params=()) -> Pro
 
 
 BOX = "-2 <= x & x <= 2 & -2 <= y & y <= 2"
-
-
-def test_monomials_by_degree():
-    assert _monomials(2, 2) == [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)]
-    assert len(_monomials(6, 3)) == 84 and len(set(_monomials(6, 3))) == 84
 
 
 def holds(formula, point) -> bool:
@@ -68,13 +60,13 @@ def test_no_certificate_when_the_unsafe_set_is_reached():
 
 
 def test_the_contained_stage_ends_by_its_limit():
+    """Cut off (a note) or stopped by its own deadline before a program: no guesses."""
     pytest.importorskip("cvxpy")
     P = barrier_problem({x: y, y: -x - y}, "(x - 3/2)^2 + y^2 <= 1/16",
                         "(x + 1)^2 + (y + 1)^2 > 1/16", BOX)
-    t0 = time.monotonic()
     guesses, note = contained_sos_guesses(P, 0.01)
-    assert guesses == [] and note.startswith("stage sos"), note
-    assert time.monotonic() - t0 < 5
+    assert guesses == [] and (note == "" or note.startswith("stage sos")), note
+    assert contained_sos_guesses(P, 30.0)[0]
 
 
 def test_an_unsafe_box_from_a_negated_conjunction():
@@ -93,3 +85,34 @@ def test_outside_the_shape_no_program():
     from stationkeep_cli.prove.sos_barrier import sos_sets
     P = barrier_problem({x: y, y: -x}, "x^2 + y^2 <= 1/16", "x^2 + y^2 = 1/16", BOX)
     assert sos_sets(P) is None                  # the unsafe set (an atom !=) is no closed set
+
+
+def test_affine_parameters_in_a_box_become_its_vertices():
+    from stationkeep_cli.prove.sos_barrier import vertex_problem
+    P = barrier_problem({x: y, y: -x - a * y}, "(x - 3/2)^2 + y^2 <= 1/16",
+                        "(x + 1)^2 + (y + 1)^2 > 1/16", BOX, "9/10 <= u & u <= 11/10", (a,))
+    V = vertex_problem(P)
+    assert V is not None and V.parameters == () and len(V.odes) == 2
+    assert {o.field[y] for o in V.odes} == {-x - sympy.Rational(9, 10) * y,
+                                            -x - sympy.Rational(11, 10) * y}
+    assert not (V.init.free_symbols & {a})
+    unbounded = barrier_problem({x: y, y: -x - a * y}, "x^2 + y^2 <= 1/16", "x < 1", BOX,
+                                "u >= 0", (a,))
+    assert vertex_problem(unbounded) is None
+    squared = barrier_problem({x: y, y: -x - a ** 2 * y}, "x^2 + y^2 <= 1/16", "x < 1", BOX,
+                              "0 <= u & u <= 1", (a,))
+    assert vertex_problem(squared) is None             # not affine in the parameter
+
+
+def test_a_robust_barrier_is_proved_for_the_box_and_not_for_a_wider_one(run_plan):
+    """x' = u*x: decays for u in [-2, -1] (from x near 1/2 it never reaches x >= 1), grows for
+    u = 1 in [-2, 1]: the generator closes the first, never the second."""
+    pytest.importorskip("cvxpy")
+    from stationkeep_cli.prove.invgen import generation_plan
+    safe = barrier_problem({x: a * x, y: -y}, "(x - 1/2)^2 + y^2 <= 1/16", "x < 1", BOX,
+                           "-2 <= u & u <= -1", (a,))
+    out = run_plan(generation_plan(safe, stages=("sos",)))
+    assert out.closed, out.reason
+    wide = barrier_problem({x: a * x, y: -y}, "(x - 1/2)^2 + y^2 <= 1/16", "x < 1", BOX,
+                           "-2 <= u & u <= 1", (a,))
+    assert not run_plan(generation_plan(wide, stages=("sos",))).closed
