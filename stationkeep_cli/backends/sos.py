@@ -32,8 +32,8 @@ from fractions import Fraction
 
 import sympy
 
-from ..maths.sos import (Certificate, basis_size, degree, monomials, plus, project_gram,
-                          scaled, times)
+from ..maths.sos import (Certificate, basis_size, degree, gram_polynomial, is_psd, monomials,
+                          plus, project_gram, scaled, times)
 from ..maths.terms import rational_terms
 
 __all__ = ["sos_available", "sos_suits", "sos_proof", "proved_by_sos", "part_proved_by_sos", "MAX_SYMBOLS",
@@ -274,7 +274,9 @@ def _onto_psd(Q: list) -> list:
 
 
 def _rounded(prog: _Program, x, denominator: int, positive: bool) -> Certificate | None:
-    from ..maths.sos import is_psd
+    """The certificate of the solution ``x`` rounded to multiples of 1/denominator: the
+    multipliers' Gram matrices shifted onto the PSD cone where rounding left them, sigma_0's
+    projected onto the exact identity (None when the residual is out of its reach)."""
     multiplied, rest = [], []
     for k in range(1, len(prog.blocks)):
         g, basis = prog.blocks[k]
@@ -282,7 +284,7 @@ def _rounded(prog: _Program, x, denominator: int, positive: bool) -> Certificate
         if not is_psd(Q):
             Q = _onto_psd(Q)
         multiplied.append((g, basis, Q))
-        rest.append(times(_gram(basis, Q), g))
+        rest.append(times(gram_polynomial(basis, Q), g))
     equations = []
     for j, (e, _mons) in enumerate(prog.eqs):
         t = prog.polynomial(x, j, denominator)
@@ -294,11 +296,6 @@ def _rounded(prog: _Program, x, denominator: int, positive: bool) -> Certificate
     if Q0 is None:
         return None
     return Certificate(prog.target, (basis0, Q0), tuple(multiplied), tuple(equations), positive)
-
-
-def _gram(basis, Q):
-    from ..maths.sos import gram_polynomial
-    return gram_polynomial(basis, Q)
 
 
 def _attempt(n: int, target: dict, positive: bool, ineqs: list, eqs: list,
