@@ -1,4 +1,4 @@
-"""Barrier certificates by sum-of-squares programming, as *candidates* (issue 14, stage 4).
+"""Barrier certificates by sum-of-squares programming, as *candidates* (issue 14, stage sos).
 
 Optional: needs ``cvxpy`` with an open-source conic solver (``pip install skverify[sos]``:
 cvxpy and Clarabel); without them the stage is skipped.  The program is numeric (floats); its
@@ -16,7 +16,14 @@ degree 2 or 4 with (sigma: sums of squares, t: any polynomials, g >= 0 / e = 0 t
                                                       negated post, inside the domain)
   flow:    lambda*B - L_f(B) - sum sigma_k h_k - sum t_l q_l  is SOS (B' <= lambda*B on Q)
 
-for lambda in (0, 1); then B <= 0 is invariant (Gronwall) and implies post.
+for lambda in (0, 1); then B <= 0 is invariant (Gronwall) and implies post (Prajna and
+Jadbabaie 2004; the convex condition B' <= lambda*B: Kong et al. 2013).
+
+Parameters: where each lies in a box given by the context and enters the fields affinely, the
+flow condition is imposed at the box's vertices for a B of the state alone (``vertex_problem``);
+otherwise they are variables with zero derivative and their facts multipliers.  The programs
+are one sparse linear system over the Gram matrices (``_Program``), solved by Clarabel; a
+program whose cones exceed MAX_CONES unknowns is not solved.
 """
 from __future__ import annotations
 
