@@ -33,7 +33,7 @@ from fractions import Fraction
 import sympy
 
 from ..maths.sos import (Certificate, basis_size, degree, gram_polynomial, is_psd, monomials,
-                          plus, project_gram, scaled, times)
+                          plus, project_gram, scaled, substituted, times)
 from ..maths.terms import rational_terms
 
 __all__ = ["sos_available", "sos_suits", "sos_proof", "proved_by_sos", "part_proved_by_sos", "MAX_SYMBOLS",
@@ -57,6 +57,7 @@ def sos_available() -> bool:
     try:
         import clarabel  # noqa: F401
         import numpy  # noqa: F401
+        import scipy.linalg  # noqa: F401  (Clarabel's first solve imports it: 0.4 s)
         import scipy.sparse  # noqa: F401
     except ImportError:
         return False
@@ -346,11 +347,51 @@ def _kept_monomials(prog: _Program, x, positive: bool) -> list | None:
     return kept
 
 
+def _box_scaling(n: int, ineqs: list) -> list | None:
+    """``[(c_i, w_i)]`` mapping ``[-1, 1]`` onto the bounds ``lo_i <= x_i <= hi_i`` that the
+    inequalities give by form (``a*x_i + b >= 0``), ``w_i`` the power of two at or above half
+    the width; ``(0, 1)`` for a symbol without both bounds; None when no symbol has them or
+    the box is about the unit one already (widths 1 to 4)."""
+    lo: dict = {}
+    hi: dict = {}
+    for g, _strict in ineqs:
+        if len(g) > 2 or degree(g) != 1:
+            continue
+        lin = [(m, c) for m, c in g.items() if sum(m) == 1]
+        if len(lin) != 1:
+            continue
+        m, a = lin[0]
+        i = m.index(1)
+        bound = -g.get((0,) * n, Fraction(0)) / a
+        if a > 0:
+            lo[i] = max(lo.get(i, bound), bound)
+        else:
+            hi[i] = min(hi.get(i, bound), bound)
+    out, scaled_any = [], False
+    for i in range(n):
+        if i in lo and i in hi and hi[i] > lo[i]:
+            half = (hi[i] - lo[i]) / 2
+            w = Fraction(1)
+            while w / 2 >= half:
+                w /= 2
+            while w < half:
+                w *= 2
+            out.append(((lo[i] + hi[i]) / 2, w))
+            scaled_any |= not (Fraction(1, 2) <= half <= 2) or abs(lo[i] + hi[i]) > 2
+        else:
+            out.append((Fraction(0), Fraction(1)))
+    return out if scaled_any else None
+
+
 def _clause_proof(syms: tuple, ineqs: list, eqs: list, deadline: float) -> str | None:
     """Each of the first ``MAX_TARGETS`` inequalities as the target (the conclusion's
     first), in Putinar's form, then with the products of the inequalities; then both at the
     degree two higher when its basis is small enough."""
     n = len(syms)
+    affine = _box_scaling(n, ineqs)
+    if affine is not None:           # the box onto [-1, 1]^n: a bijection, better numbers
+        ineqs = [(substituted(g, affine), s) for g, s in ineqs]
+        eqs = [substituted(e, affine) for e in eqs]
     gs = [(_normalised(g), s) for g, s in ineqs]
     es = [_normalised(e) for e in eqs]
     d0 = _degrees({}, gs, es)[0]

@@ -22,11 +22,12 @@ monomial and the last pivot of its LDL^T is positive, so ``sigma_0 >= that pivot
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 from fractions import Fraction
 
-__all__ = ["monomials", "basis_size", "times", "plus", "scaled", "degree", "gram_polynomial", "ldl_pivots",
-           "is_psd", "project_gram", "Certificate"]
+__all__ = ["monomials", "basis_size", "substituted", "times", "plus", "scaled", "degree",
+           "gram_polynomial", "ldl_pivots", "is_psd", "project_gram", "Certificate"]
 
 
 def monomials(n: int, max_degree: int, min_degree: int = 0) -> list:
@@ -51,7 +52,7 @@ def basis_size(n: int, max_degree: int) -> int:
 
 
 def _add_exp(a: tuple, b: tuple) -> tuple:
-    return tuple(x + y for x, y in zip(a, b))
+    return tuple(map(operator.add, a, b))
 
 
 def times(p: dict, q: dict) -> dict:
@@ -77,6 +78,26 @@ def scaled(p: dict, c) -> dict:
 
 def degree(p: dict) -> int:
     return max((sum(m) for m in p), default=0)
+
+
+def substituted(p: dict, affine: list) -> dict:
+    """``p`` with each symbol ``x_i`` replaced by ``c_i + w_i x_i`` (``affine[i] = (c_i,
+    w_i)``), expanded exactly."""
+    out: dict = {}
+    n = len(affine)
+    for m, coeff in p.items():
+        factors = []
+        for i, k in enumerate(m):
+            c, w = affine[i]
+            factors.append([(j, math.comb(k, j) * Fraction(c) ** (k - j) * Fraction(w) ** j)
+                            for j in range(k + 1) if c or j == k])
+        terms = [((0,) * n, Fraction(coeff))]
+        for i, choices in enumerate(factors):
+            terms = [(e[:i] + (j,) + e[i + 1:], v * a) for e, v in terms for j, a in choices
+                     if a]
+        for e, v in terms:
+            out[e] = out.get(e, 0) + v
+    return {m: c for m, c in out.items() if c}
 
 
 def gram_polynomial(basis: list, Q: list) -> dict:

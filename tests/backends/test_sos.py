@@ -40,6 +40,9 @@ TRUE = [
     sympy.Implies(sympy.And(x >= 0, x <= 1, y >= 0, y <= 1), x*y - x - y + 1 >= 0),
     # a strict barrier: on x^2 + y^2 = 1 the field (-x + y, -x - y) points inward
     sympy.Implies(sympy.Eq(x**2 + y**2 - 1, 0), 2*x*(-x + y) + 2*y*(-x - y) < 0),
+    # a box far from the unit one (scaled onto it first): products of its sides
+    sympy.Implies(sympy.And(x >= 0, x <= 10, y >= 0, y <= 10), x*y <= 101),
+    sympy.Implies(sympy.And(x >= 1000, x <= 1010), x**2 - 2000*x + 1000001 > 0),
     # a disjunctive hypothesis: two cases
     sympy.Implies(sympy.Or(x >= 2, x <= -2), x**2 > 3),
 ]
@@ -53,6 +56,8 @@ FALSE = [
     sympy.Implies(sympy.Eq(x**2 + y**2 - 1, 0), 2*x*(-x + y) + 2*y*(x - y) < 0),  # x = y
     (x**2 - 2)**2 > 0,                                             # irrational zero
     sympy.Implies(sympy.Or(x >= 1, x <= -2), x**2 >= 4),           # x = 1
+    sympy.Implies(sympy.And(x >= 0, x <= 10, y >= 0, y <= 10), x*y < 100),    # x = y = 10
+    sympy.Implies(sympy.And(x >= 1000, x <= 1010), x**2 - 2000*x + 999999 > 0),   # x = 1000
 ]
 
 

@@ -56,3 +56,14 @@ def test_equation_multipliers_enter_the_identity():
     cert = Certificate(times(e, t), ([(0,)], [[F(0)]]), (), ((e, t),))
     assert cert.holds()
     assert not Certificate(times(e, t), ([(0,)], [[F(0)]]), (), ((e, t),), positive=True).holds()
+
+
+def test_substitution_of_an_affine_map_is_exact():
+    from stationkeep_cli.maths.sos import substituted
+    p = {(2, 1): F(3), (0, 1): F(-1), (0, 0): F(5)}          # 3 x^2 y - y + 5
+    q = substituted(p, [(F(1, 2), F(4)), (F(-3), F(2))])     # x -> 1/2 + 4x, y -> -3 + 2y
+    # 3 (1/2 + 4x)^2 (-3 + 2y) - (-3 + 2y) + 5, expanded (as sympy.expand has it)
+    want = {(2, 1): F(96), (2, 0): F(-144), (1, 1): F(24), (1, 0): F(-36), (0, 1): F(-1, 2),
+            (0, 0): F(23, 4)}
+    assert q == want
+    assert substituted(p, [(0, 1), (0, 1)]) == p
