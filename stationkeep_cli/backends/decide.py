@@ -1156,7 +1156,7 @@ def _sos_part(task: _Task, p, key, order) -> Result | None:
     """An exact SOS certificate of part ``p`` (``sos``), searched for at most ``SOS_SHARE`` of
     the time left, before the race: its PROVED result, or None (no answer: the race decides
     with the rest of the time)."""
-    reason = part_proved_by_sos(p, SOS_SHARE * (task.deadline - time.monotonic()))
+    reason = part_proved_by_sos(p, task.deadline - time.monotonic(), SOS_SHARE)
     if reason is None:
         return None
     if key:

@@ -450,38 +450,39 @@ def _parts_proof(parts: list, deadline: float) -> str | None:
     return reasons[0] if len(reasons) == 1 else f"all {len(reasons)} parts: {reasons[0]}"
 
 
-def proved_by_sos(ob, timeout_s: float, simplifier=None):
+def proved_by_sos(ob, timeout_s: float, simplifier=None, share: float = 1.0):
     """A PROVED ``Result`` (backend "sos") when every part of the obligation has an exact SOS
-    certificate, found within ``timeout_s`` in a contained child; else None."""
+    certificate, found in a contained child within ``share`` of what is left of
+    ``timeout_s`` once the solver's modules are loaded; else None."""
     from .base import Result, Verdict
     start = time.monotonic()
     parts = _suited_parts(ob.closed_formula, simplifier) if timeout_s > 0.05 else None
     if parts is None:
         return None
-    reason = _contained_proof(parts, timeout_s - (time.monotonic() - start))
+    reason = _contained_proof(parts, start + timeout_s, share)
     if reason is None:
         return None
     return Result(ob.id, "sos", Verdict.PROVED, None, reason, time.monotonic() - start)
 
 
-def part_proved_by_sos(part, timeout_s: float) -> str | None:
+def part_proved_by_sos(part, timeout_s: float, share: float = 1.0) -> str | None:
     """The reason when one simplified part (``decide``'s) has an exact SOS certificate, found
-    within ``timeout_s`` in a contained child; else None."""
+    as ``proved_by_sos`` finds one; else None."""
     if timeout_s <= 0.05 or part is sympy.true or _problems(part) is None:
         return None
-    return _contained_proof([part], timeout_s)
+    return _contained_proof([part], time.monotonic() + timeout_s, share)
 
 
-def _contained_proof(parts: list, timeout_s: float) -> str | None:
-    """``_parts_proof`` in a contained child killed after ``timeout_s``.  The solver's modules
-    are imported here first, once per process and only for a formula of the shape (the
-    children forked after it start with them)."""
+def _contained_proof(parts: list, deadline: float, share: float) -> str | None:
+    """``_parts_proof`` in a contained child killed after ``share`` of the time left before
+    ``deadline``.  The solver's modules are imported here first, once per process and only
+    for a formula of the shape (the children forked after it start with them); the time
+    they take is the obligation's, not the share's."""
     from .procs import contained_call
-    start = time.monotonic()
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     if not sos_available():
         return None
-    left = timeout_s - (time.monotonic() - start)
+    left = share * (deadline - time.monotonic())
     if left <= 0.05:
         return None
     answer = contained_call(_parts_proof, (parts, time.monotonic() + left), left)

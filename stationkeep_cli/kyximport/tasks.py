@@ -125,7 +125,7 @@ def _z3_with_boxes(ob: Obligation, timeout: float) -> Result:
     r = proved_on_boxes(ob, left(), _SIMPLIFIER[0] if _SIMPLIFIER else None)
     if r is None:           # exact SOS certificates (backends/sos.py): proofs only
         from ..backends.sos import SOS_SHARE, proved_by_sos
-        r = proved_by_sos(ob, SOS_SHARE * left(), _SIMPLIFIER[0] if _SIMPLIFIER else None)
+        r = proved_by_sos(ob, left(), _SIMPLIFIER[0] if _SIMPLIFIER else None, SOS_SHARE)
     if r is None and quick.verdict is Verdict.ERROR:
         r = quick       # a model that does not falsify it, and no exact proof: as before
     if r is None:
