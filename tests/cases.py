@@ -442,8 +442,9 @@ class GenerationCase:
 
 GENERATION_CASES = [
     GenerationCase("rotation-first-integral", {"x": "-y", "y": "x"}, "x = 1 & y = 0", "x <= 1",
-                   True, expect="x^2 + y^2 <= 1", stage="integrals",
-                   note="post is not inductive; the level set of x^2 + y^2 through init is"),
+                   True, expect="x^2 + y^2 <= 1", stage="kernel",
+                   note="post is not inductive; the level set of x^2 + y^2 through init is "
+                        "(an exact first integral, before any numerical barrier)"),
     GenerationCase("lotka-volterra-darboux", {"x": "x*(1 - y)", "y": "y*(x - 1)"},
                    "x = 1 & y = 2", "x > 0", True, note="post itself, by Darboux"),
     GenerationCase("stable-linear-lyapunov", {"x": "-x + y", "y": "-x - 2*y"}, "x = 1 & y = 0",
@@ -460,7 +461,7 @@ GENERATION_CASES = [
     GenerationCase("damped-irrational", {"x": "y", "y": "-x"}, "x^2 = 2 & y = 0", "x <= 1",
                    False, note="init is x = sqrt(2) or -sqrt(2): the first violates post"),
     GenerationCase("double-well-quartic-energy", {"x": "y", "y": "x - x^3"}, "x = 1/2 & y = 0",
-                   "x <= 7/5", True, stage="integrals", expect="x^4/2 - x^2 + y^2 <= -7/32",
+                   "x <= 7/5", True, stage="kernel", expect="x^4/2 - x^2 + y^2 <= -7/32",
                    note="the quartic energy x^4/2 - x^2 + y^2 <= -7/32 (kernel integrals); "
                         "its orbit turns at x = sqrt(7)/2 < 7/5"),
     GenerationCase("double-well-passes", {"x": "y", "y": "x - x^3"}, "x = 1/2 & y = 0",

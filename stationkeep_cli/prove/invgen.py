@@ -64,7 +64,8 @@ from .components import independent_parts
 from .invariance import MAX_DEGREE, ODE, degree_bound, invariance_plan
 from .invariant_candidates import (Guess, Problem, atom_guesses, darboux_guesses,
                                    darboux_results, factor_guesses, integral_polynomials,
-                                   known_atoms, level_guesses, normal_form, space_guesses)
+                                   kernel_integrals, known_atoms, level_guesses, normal_form,
+                                   space_guesses)
 from .lyapunov_candidates import equilibria_guesses, lyapunov_guesses
 from .plans import parallel
 
@@ -74,8 +75,14 @@ __all__ = ["Problem", "Guess", "Conjunct", "Generated", "generation_plan", "STAG
 # sos right after atoms: on the barrier-type problems (a small init, an unsafe set, a domain
 # box) it is the stage that closes, and the later ones (Darboux searches, Lyapunov level
 # queries, factors, equilibria) ate the budget before it; a problem outside its shape skips it
-# at once (sos_target)
-STAGES = ("atoms", "sos", "integrals", "darboux", "lyapunov", "factors", "spaces", "equilibria")
+# at once (sos_target).  Before it, on small systems, the level sets of the exact polynomial
+# first integrals (kernel: the kernel of L_f alone, linear algebra, no Darboux search): a
+# rotation's x^2 + y^2 <= 1, not a rounded numerical barrier 663*x^2/1024 + ... <= 1
+STAGES = ("atoms", "kernel", "sos", "integrals", "darboux", "lyapunov", "factors", "spaces",
+          "equilibria")
+# stage kernel only for systems of at most this many state variables (its linear system has
+# C(n + 4, 4) unknowns)
+KERNEL_STAGE_VARIABLES = 3
 # the rules tried on every candidate of a stage; LZZ (complete, dearer) once every stage is done
 CHEAP_METHODS = ("dW", "dI", "darboux", "barrier")
 # LZZ's conditions (Lie chains, Groebner bases) are built in this process, with no deadline:
@@ -180,12 +187,16 @@ class _Generation:
         if stage in ("integrals", "darboux", "spaces") and self._darboux is None:
             self._darboux = darboux_results(P, self.degree, self.darboux_seconds,
                                             self.deadline)
-        if stage == "integrals":
+        if stage in ("kernel", "integrals"):
+            if stage == "kernel" and len(P.state) > KERNEL_STAGE_VARIABLES:
+                return []
             out = []
             end = time.monotonic() + INTEGRAL_LEVEL_SECONDS
             end = end if self.deadline is None else min(end, self.deadline)
-            for W, text in integral_polynomials(P, self._darboux):
-                out += level_guesses(P, W, text, "integrals", deadline=end)
+            found = kernel_integrals(P) if stage == "kernel" else \
+                integral_polynomials(P, self._darboux)
+            for W, text in found:
+                out += level_guesses(P, W, text, stage, deadline=end)
             return out
         if stage == "darboux":
             return darboux_guesses(self._darboux)
