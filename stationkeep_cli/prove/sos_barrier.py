@@ -35,6 +35,7 @@ from math import comb
 import sympy
 
 from ..maths.lie import atoms_nnf, lie_derivative
+from ..maths.sos import monomials
 from .invariant_candidates import Guess, Problem, rounded_polynomial
 
 __all__ = ["sos_available", "sos_sets", "sos_target", "vertex_problem", "sos_guesses",
@@ -61,18 +62,6 @@ def sos_available() -> bool:
     except ImportError:
         return False
     return True
-
-
-def _monomials(n: int, d: int) -> list:
-    """The exponent tuples of the monomials of degree <= d in n variables, by degree."""
-    def of_degree(k: int, n: int):
-        if n == 1:
-            yield (k,)
-            return
-        for first in range(k, -1, -1):
-            for rest in of_degree(k - first, n - 1):
-                yield (first,) + rest
-    return [m for k in range(d + 1) for m in of_degree(k, n)] if n else [()]
 
 
 def _atoms(f) -> tuple | None:
@@ -121,7 +110,7 @@ class _Program:
         return {m: float(c) for m, c in poly.as_dict().items()}
 
     def free(self, d: int) -> dict:
-        mons = _monomials(len(self.xs), d)
+        mons = monomials(len(self.xs), d)
         first = self.columns
         self.columns += len(mons)
         self.blocks.append(("free", first, len(mons)))
@@ -129,7 +118,7 @@ class _Program:
 
     def sos(self, d: int) -> dict:
         """A sum of squares of degree <= d (Gram matrix, PSD)."""
-        half = _monomials(len(self.xs), d // 2)
+        half = monomials(len(self.xs), d // 2)
         k = len(half)
         first = self.columns
         self.columns += k * k
