@@ -185,7 +185,10 @@ class Certificate:
     positive: bool = False
 
     def holds(self) -> bool:
-        """Every Gram matrix PSD (exact LDL^T) and the identity exact, recomputed here."""
+        """Every Gram matrix PSD (exact LDL^T) and the identity exact, recomputed here; an
+        entry that is not an exact rational (a float) makes it fail."""
+        if not all(_exact(v) for v in self._numbers()):
+            return False
         basis0, Q0 = self.sigma0
         pivots = ldl_pivots(Q0)
         if pivots is None:
@@ -201,3 +204,19 @@ class Certificate:
         for e, t in self.equations:
             total.append(times(t, e))
         return plus(*total, scaled(self.target, -1)) == {}
+
+    def _numbers(self):
+        yield from self.target.values()
+        for row in self.sigma0[1]:
+            yield from row
+        for g, _basis, Q in self.multiplied:
+            yield from g.values()
+            for row in Q:
+                yield from row
+        for e, tj in self.equations:
+            yield from e.values()
+            yield from tj.values()
+
+
+def _exact(v) -> bool:
+    return isinstance(v, (int, Fraction)) and not isinstance(v, bool)

@@ -67,3 +67,12 @@ def test_substitution_of_an_affine_map_is_exact():
             (0, 0): F(23, 4)}
     assert q == want
     assert substituted(p, [(0, 1), (0, 1)]) == p
+
+
+def test_a_certificate_with_a_float_entry_is_not_believed():
+    from stationkeep_cli.maths.sos import Certificate
+    target = {(2,): F(1), (0,): F(1)}            # x^2 + 1 = (x)^2 + (1)^2
+    exact = [[F(1), F(0)], [F(0), F(1)]]
+    assert Certificate(target, (((1,), (0,)), exact), positive=True).holds()
+    floats = [[1.0, 0], [0, 1]]
+    assert not Certificate(target, (((1,), (0,)), floats), positive=True).holds()
