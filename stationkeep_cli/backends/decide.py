@@ -1128,11 +1128,10 @@ def _race_parts(task: _Task, keyed: list, part_results: list):
             answer = _sample_parts(task, [(p, key, order)], FIRST_POINTS, MAX_POINTS)
             if answer is not None:
                 return answer
-        if results is None and choice == "auto":
-            proof = _sos_part(task, p, key, order)
-            if proof is not None:
-                part_results.append(proof)
-                continue
+        if results is None and choice == "auto":   # an exact SOS certificate (proofs only)
+            reason = part_proved_by_sos(p, task.deadline - time.monotonic(), SOS_SHARE)
+            if reason is not None:
+                results = [Result(ob.id, "sos", Verdict.PROVED, None, reason)]
         if results is None:
             results = _race(pob, _racers(p, choice, names), choice == "all", task.deadline)
         r = combine(pob, results)
@@ -1150,18 +1149,6 @@ def _race_parts(task: _Task, keyed: list, part_results: list):
             _store(task.cache, key, order, "proved", r.backend, r.reason)
         part_results.append(r)
     return None
-
-
-def _sos_part(task: _Task, p, key, order) -> Result | None:
-    """An exact SOS certificate of part ``p`` (``sos``), searched for at most ``SOS_SHARE`` of
-    the time left, before the race: its PROVED result, or None (no answer: the race decides
-    with the rest of the time)."""
-    reason = part_proved_by_sos(p, task.deadline - time.monotonic(), SOS_SHARE)
-    if reason is None:
-        return None
-    if key:
-        _store(task.cache, key, order, "proved", "sos", reason)
-    return Result(task.ob.id, "sos", Verdict.PROVED, None, reason)
 
 
 def _interval_part(task: _Task, p, key, order) -> tuple:

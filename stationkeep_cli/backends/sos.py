@@ -27,6 +27,7 @@ time limit; ``sos_suits`` says cheaply whether a formula is of the shape.
 from __future__ import annotations
 
 import os
+import sys
 import time
 from fractions import Fraction
 
@@ -36,8 +37,8 @@ from ..maths.sos import (Certificate, basis_size, degree, gram_polynomial, is_ps
                           plus, project_gram, scaled, substituted, times)
 from ..maths.terms import rational_terms
 
-__all__ = ["sos_available", "sos_suits", "sos_proof", "proved_by_sos", "part_proved_by_sos", "MAX_SYMBOLS",
-           "MAX_DEGREE", "MAX_BASIS", "SOS_SHARE"]
+__all__ = ["sos_available", "sos_suits", "sos_proof", "proved_by_sos", "part_proved_by_sos",
+           "MAX_SYMBOLS", "MAX_DEGREE", "MAX_BASIS", "SOS_SHARE"]
 
 MAX_SYMBOLS = 8          # symbols of a clause at most
 MAX_DEGREE = 12          # degree of its certificate at most
@@ -48,6 +49,7 @@ MAX_CLAUSES = 4          # clauses of one part (disjunctive hypotheses) at most
 MAX_TARGETS = 3          # inequalities tried as the target of one clause
 PRODUCT_ATOMS = 8        # products of pairs among the first this many inequalities
 SOS_SHARE = 0.5          # of the time left, at most, when it runs before another backend
+FIRST_IMPORT_S = 1.0     # the solver's modules not loaded yet: not started with less time left
 TAU_NOISE = 1e-8         # a least eigenvalue below -this: no certificate of that shape
 _DENOMINATORS = (2 ** 20, 2 ** 30, 2 ** 40)
 _REL = sympy.core.relational.Relational
@@ -480,6 +482,8 @@ def _contained_proof(parts: list, deadline: float, share: float) -> str | None:
     they take is the obligation's, not the share's."""
     from .procs import contained_call
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    if "clarabel" not in sys.modules and deadline - time.monotonic() < FIRST_IMPORT_S:
+        return None        # the first import (0.3-0.8 s) could run past the worker's kill
     if not sos_available():
         return None
     left = share * (deadline - time.monotonic())

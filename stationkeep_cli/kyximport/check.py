@@ -571,11 +571,13 @@ class _Planner:
         n = len(self.imp.candidates)
         # its parts were proved by the generator at the short limit: the cheap rules at that
         # limit first, every rule at the full one only when they do not suffice
-        res = (False,)
+        res, first_order = (False, [], None), True
         if all("lzz" not in rule for proofs in out.get("proofs", ()) for rule in proofs.values()):
             res = yield from self.candidate(cand, n, phase="generation")
-        if not res[0]:
-            res = yield from self.candidate(cand, n, deep=True, phase="generation")
+            first_order = _worth_deepening(res[1])
+        if not res[0] and first_order is not None:
+            res = yield from self.candidate(cand, n, deep=True, phase="generation",
+                                            first_order=first_order)
         tried.append((cand, res))
         return (cand, "") if res[0] else (None, "the generated invariant is not proved here")
 
@@ -611,16 +613,16 @@ class _Planner:
         the proved one or None."""
         for i, (cand, (ok, failed, _)) in enumerate(tried):
             n = self.imp.candidates.index(cand) + 1
-            if cand.given != given or n in self.deep or not failed or \
-                    any(p.definite for p in failed) or not any(p.unknown for p in failed):
+            first_order = _worth_deepening(failed) if failed else None
+            if cand.given != given or n in self.deep or first_order is None or \
+                    not any(p.unknown for p in failed):
                 continue
             self.phase = "given" if given else "guesses"
             if self.left() <= 0:
                 self.gave_up.append(f"not retried with the full time limit: "
                                     f"{self.unknown_spent:.0f} s of time limits already spent")
                 return None
-            known = all(p.name.endswith("/step") for p in failed)
-            res = yield from self.candidate(cand, n, deep=True, first_order=not known)
+            res = yield from self.candidate(cand, n, deep=True, first_order=first_order)
             tried[i] = (cand, res)
             if res[0]:
                 return cand
@@ -735,6 +737,17 @@ def _pick(failed: list) -> _Premise:
         if p.definite:
             return p
     return failed[0]
+
+
+def _worth_deepening(failed: list) -> bool | None:
+    """Whether a candidate whose premises ``failed`` (in a short pass) is worth a deep one, and
+    how: None when a premise failed for sure (a counterexample, an exact LZZ refutation: no
+    rule or limit can prove it), else ``first_order`` -- False when only the invariance steps
+    failed (init and post, proved, are not decided again; with no failed premise at all,
+    everything is decided again)."""
+    if any(p.definite for p in failed):
+        return None
+    return not failed or not all(p.name.endswith("/step") for p in failed)
 
 
 def _cex_line(cex: dict | None) -> str:

@@ -762,7 +762,7 @@ def _sign_facts(pre, state_set: set) -> list:
         if not isinstance(a, sympy.core.relational.Relational) or a.rel_op == "!=" or \
                 not (a.free_symbols & state_set):
             continue
-        for c, other, op in ((a.lhs, a.rhs, a.rel_op), (a.rhs, a.lhs, _FLIPPED[a.rel_op])):
+        for c, other, op in ((r.lhs, r.rhs, r.rel_op) for r in (a, a.reversed)):
             if not (c.is_Symbol and c not in state_set and c not in other.free_symbols):
                 continue
             for sign, bound in ((1, other), (-1, -other)):
@@ -776,8 +776,6 @@ def _sign_facts(pre, state_set: set) -> list:
                 out.append(rel(c, 0))
     return list(dict.fromkeys(out))
 
-
-_FLIPPED = {"==": "==", "<": ">", "<=": ">=", ">": "<", ">=": "<="}
 
 
 def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,

@@ -566,14 +566,17 @@ class _Search:
         """The premises cut off by their share, tried again (conjuncts still unproved, in
         order) with the driver's whole limit when that is now longer (at least 1.5 times)."""
         limit = min(self.premise_seconds, self.deadline - time.monotonic())
-        todo = [(k, r, (replace(o, time_limit=None), step)) for k, r, (o, step) in cut
+        # the driver's limit, or what is left of the search when that is less (the retry comes
+        # late: the whole limit could run past the search's deadline into its worker's kill)
+        again = None if limit >= self.premise_seconds else limit
+        todo = [(k, r, (replace(o, time_limit=again), step)) for k, r, (o, step) in cut
                 if k not in proved and limit >= 1.5 * o.time_limit]
         if not todo:
             return
         obs = [o for _, _, (o, _) in todo]
         results = yield obs
         atts = self.record(obs, results, [r for _, r, _ in todo])
-        for (k, r, (o, step)), att in zip(todo, atts):
+        for (k, _r, (_o, step)), att in zip(todo, atts):
             if k not in proved and att.result.verdict is Verdict.PROVED:
                 proved[k] = (step, [att])
 

@@ -357,7 +357,7 @@ def darboux_results(problem: Problem, degree: int, time_limit: float,
 INTEGRAL_DEGREE = 4
 
 
-def kernel_integrals(problem: Problem) -> list:
+def _kernel_integrals(problem: Problem) -> list:
     """(W, text) for the polynomial first integrals of the least degree (<= INTEGRAL_DEGREE)
     that has any, of each mode (maths/darboux.polynomial_first_integrals: the kernel of L_f;
     the higher degrees would add their products), powers left out."""
@@ -399,7 +399,7 @@ def integral_polynomials(problem: Problem, results: list) -> list:
             out.append((form.expression, f"first integral {to_infix(integral.expression)} of "
                         f"{where} (polynomial form {to_infix(form.expression)})"))
     if not out:           # none from the Darboux search (its degree, its time): the kernel's
-        out = kernel_integrals(problem)
+        out = _kernel_integrals(problem)
     seen, unique = set(), []
     for W, text in out:
         key = sympy.expand(W)

@@ -64,8 +64,7 @@ from .components import independent_parts
 from .invariance import MAX_DEGREE, ODE, degree_bound, invariance_plan
 from .invariant_candidates import (Guess, Problem, atom_guesses, darboux_guesses,
                                    darboux_results, factor_guesses, integral_polynomials,
-                                   kernel_integrals, known_atoms, level_guesses, normal_form,
-                                   space_guesses)
+                                   known_atoms, level_guesses, normal_form, space_guesses)
 from .lyapunov_candidates import equilibria_guesses, lyapunov_guesses
 from .plans import parallel
 
@@ -161,7 +160,8 @@ class _Generation:
         self.given = tuple(given)
         self.accepted: list = []
         self.pending: list = []
-        self.tried_under: dict = {}        # id(guess) -> (methods, conjuncts accepted) last tried
+        self.tried_under: dict = {}        # guess -> (methods, conjuncts accepted) last tried
+        self.levelled: set = set()         # first integrals (expanded) whose levels were asked
         self.seen: set = set()
         self.out = Generated((), False)
         self._darboux = None
@@ -193,9 +193,12 @@ class _Generation:
             out = []
             end = time.monotonic() + INTEGRAL_LEVEL_SECONDS
             end = end if self.deadline is None else min(end, self.deadline)
-            found = kernel_integrals(P) if stage == "kernel" else \
-                integral_polynomials(P, self._darboux)
+            # kernel: integral_polynomials without Darboux results is the kernel's, deduplicated
+            found = integral_polynomials(P, [] if stage == "kernel" else self._darboux)
             for W, text in found:
+                if W in self.levelled or -W in self.levelled:    # asked in stage kernel
+                    continue
+                self.levelled.add(W)
                 out += level_guesses(P, W, text, stage, deadline=end)
             return out
         if stage == "darboux":
@@ -282,14 +285,14 @@ class _Generation:
         # a guess already tried by these methods under this very cut would meet the same
         # premises again (a later stage's pass, no conjunct accepted since): left pending
         now = (methods, len(self.accepted))
-        todo = [g for g in self.pending if self.tried_under.get(id(g)) != now]
-        still = [g for g in self.pending if self.tried_under.get(id(g)) == now]
+        todo = [g for g in self.pending if self.tried_under.get(g) != now]
+        still = [g for g in self.pending if self.tried_under.get(g) == now]
         progress = False
         size = chunk or max(1, len(todo))
         while todo:
             group, todo = todo[:size], todo[size:]
             for g in group:
-                self.tried_under[id(g)] = now
+                self.tried_under[g] = now
             outcomes = yield from parallel([self.mode_plans(g, cut, methods) for g in group])
             for g, outs in zip(group, outcomes):
                 if self.accept(g, outs, methods):

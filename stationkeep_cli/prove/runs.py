@@ -760,6 +760,13 @@ def violating_run(field: Mapping, gens: Sequence, start: Boolean, domain: Boolea
     if not points:
         return None
     t = TIME
+
+    def certified(point, tau, how: str) -> RunCounterexample:
+        return RunCounterexample(
+            {name(x): point[x] for x in gens}, tau, True, None,
+            f"the exact solution from this state ({how} closed form) violates the "
+            f"postcondition at t = {tau}, staying in the domain on [0, {tau}]", how)
+
     sol = closed_form(f, gens, t=t, deadline=deadline)
     if sol is not None:
         polynomial = _is_polynomial_form(sol, t)
@@ -772,12 +779,7 @@ def violating_run(field: Mapping, gens: Sequence, start: Boolean, domain: Boolea
             except (_Undecided, sympy.PolynomialError, ValueError):
                 continue
             if tau is not None:
-                how = "polynomial" if polynomial else "linear"
-                return RunCounterexample(
-                    {name(x): point[x] for x in gens}, tau, True, None,
-                    f"the exact solution from this state ({how} closed form) violates the "
-                    f"postcondition at t = {tau}, staying in the domain on [0, {tau}]",
-                    how)
+                return certified(point, tau, "polynomial" if polynomial else "linear")
         if polynomial:
             return None          # exact and complete for these starts: nothing to simulate
     if not simulate:
@@ -798,18 +800,16 @@ def violating_run(field: Mapping, gens: Sequence, start: Boolean, domain: Boolea
                 except (_Undecided, sympy.PolynomialError, ValueError):
                     tau = None
                 if tau is not None:
-                    return RunCounterexample(
-                        {name(x): point[x] for x in gens}, tau, True, None,
-                        f"the exact solution from this state (linear closed form) violates "
-                        f"the postcondition at t = {tau}, staying in the domain on [0, {tau}]",
-                        "linear")
+                    return certified(point, tau, "linear")
             step = max(1, len(traj) // 60)
             kept = [tr for k, tr in enumerate(traj) if k % step == 0 or tr[0] >= tk]
             kept = [tr for tr in kept if tr[0] <= tk]
             trajectory = [(tt, {name(x): v for x, v in zip(gens, y)}) for tt, y in kept]
+            why = "no exact closed-form solution" if sol is None else \
+                "the exact solution was not shown to violate it"
             return RunCounterexample(
                 {name(x): point[x] for x in gens}, tk, False, trajectory,
-                f"violated in simulation (not certified: no exact closed-form solution): from "
-                f"this state the numerical solution leaves the postcondition at t ~ {tk:.4g}",
+                f"violated in simulation (not certified: {why}): from this state the "
+                f"numerical solution leaves the postcondition at t ~ {tk:.4g}",
                 "simulation")
     return None

@@ -345,10 +345,10 @@ def vertex_problem(problem: Problem) -> Problem | None:
             return None
     except sympy.PolynomialError:
         return None
-    init = [a for a in sympy.And.make_args(problem.init) if not (a.free_symbols & pset)]
-    if len(init) + sum(1 for a in sympy.And.make_args(problem.init) if a.free_symbols <= pset) \
-            != len(sympy.And.make_args(problem.init)):
+    args = sympy.And.make_args(problem.init)
+    if any(a.free_symbols & pset and not a.free_symbols <= pset for a in args):
         return None                        # an atom of init mixes state and parameters
+    init = [a for a in args if not (a.free_symbols & pset)]
     odes = tuple(replace(o, field={x: sympy.expand(v.xreplace(dict(zip(ps, corner))))
                                    for x, v in o.field.items()}, context=sympy.true)
                  for o in problem.odes
