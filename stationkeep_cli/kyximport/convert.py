@@ -698,13 +698,13 @@ def _parameters(pre, post, modes: tuple, candidates: list, state_set: set) -> tu
     return tuple(sorted(used - state_set, key=lambda s: s.name))
 
 
-def _parameter_facts(pre, state_set: set, bound: frozenset = frozenset()) -> Boolean:
+def _parameter_facts(pre, state_set: set, changed: frozenset = frozenset()) -> Boolean:
     """The comparisons of ``pre`` over parameters only (constant along every run), and the
-    signs of parameters (not ``bound`` by the program either) that the other conjuncts give
+    signs of parameters (not ``changed`` by the program either) that the other conjuncts give
     by their form (``_sign_facts``)."""
     own = [a for a in _conjuncts(pre) if isinstance(a, sympy.core.relational.Relational)
            and a.free_symbols and not (a.free_symbols & state_set)]
-    derived = [f for f in _sign_facts(pre, state_set | set(bound)) if f not in own]
+    derived = [f for f in _sign_facts(pre, state_set | set(changed)) if f not in own]
     return lattice(sympy.And, tuple(own + derived))
 
 
@@ -751,19 +751,20 @@ def _written_sign(p) -> int:
     return -1
 
 
-def _sign_facts(pre, state_set: set) -> list:
-    """``c >= 0`` (or ``c > 0``) for a parameter ``c`` that a conjunct of ``pre`` bounds below
-    by a term over the state that is non-negative (positive) by its form: ``c = x^2``,
+def _sign_facts(pre, changed: set) -> list:
+    """``c >= 0`` (or ``c > 0``) for a symbol ``c`` not in ``changed`` (the state and whatever
+    the program changes) that a conjunct of ``pre`` bounds below by a term over the state
+    that is non-negative (positive) by its form: ``c = x^2``,
     ``c >= x^2 + 1``, ``c > y^4`` (and ``c <= 0`` / ``c < 0`` for ``c = -x^2``, ...).  Each is
     implied by ``pre`` and is about a constant: a fact of every state of a run (the
     precondition's own conjunct, about changing variables, is not)."""
     out = []
     for a in _conjuncts(pre):
         if not isinstance(a, sympy.core.relational.Relational) or a.rel_op == "!=" or \
-                not (a.free_symbols & state_set):
+                not (a.free_symbols & changed):
             continue
         for c, other, op in ((r.lhs, r.rhs, r.rel_op) for r in (a, a.reversed)):
-            if not (c.is_Symbol and c not in state_set and c not in other.free_symbols):
+            if not (c.is_Symbol and c not in changed and c not in other.free_symbols):
                 continue
             for sign, bound in ((1, other), (-1, -other)):
                 below = op in ("==", ">=", ">") if sign == 1 else op in ("==", "<=", "<")
@@ -775,7 +776,6 @@ def _sign_facts(pre, state_set: set) -> list:
                     (sympy.Lt if strict else sympy.Le)
                 out.append(rel(c, 0))
     return list(dict.fromkeys(out))
-
 
 
 def convert_entry(entry: A.Entry, *, index: int = 0, file: str | None = None,
