@@ -37,7 +37,7 @@ from ..maths.sos import (Certificate, basis_size, degree, gram_polynomial, is_ps
                           plus, project_gram, scaled, substituted, times)
 from ..maths.terms import rational_terms
 
-__all__ = ["sos_available", "sos_suits", "sos_proof", "proved_by_sos", "part_proved_by_sos",
+__all__ = ["sos_available", "sos_suits", "proved_by_sos", "part_proved_by_sos",
            "MAX_SYMBOLS", "MAX_DEGREE", "MAX_BASIS", "SOS_SHARE"]
 
 MAX_SYMBOLS = 8          # symbols of a clause at most
@@ -413,43 +413,34 @@ def _clause_proof(syms: tuple, ineqs: list, eqs: list, deadline: float) -> str |
     return None
 
 
-def sos_proof(part, deadline: float) -> str | None:
-    """The reason when a simplified part is proved by exact SOS certificates (every clause),
-    else None (no answer: never a counterexample)."""
-    if not sos_available():
-        return None
-    problems = _problems(part)
-    if problems is None:
-        return None
-    reasons = []
-    for syms, ineqs, eqs in problems:
-        r = _clause_proof(syms, ineqs, eqs, deadline)
-        if r is None:
-            return None
-        reasons.append(r)
-    return reasons[0] if len(reasons) == 1 else f"{len(reasons)} cases: {reasons[0]}"
+def _shapes(parts: list) -> list | None:
+    """The clause problems (``_problems``) of every part, or None when a part is not of the
+    shape (decided here, in the caller: the child solves them as given)."""
+    shapes = [_problems(p) for p in parts if p is not sympy.true]
+    return shapes if shapes and all(s is not None for s in shapes) else None
 
 
 def _suited_parts(formula, simplifier=None) -> list | None:
-    """The simplified parts of a formula when every one is of the shape (``sos_suits``)."""
+    """The clause problems of the simplified parts of a formula when every part is of the
+    shape (``sos_suits``)."""
     from .simplify import simplified_parts
     try:
-        parts = [p for p in simplified_parts(formula, simplifier) if p is not sympy.true]
+        return _shapes(simplified_parts(formula, simplifier))
     except ValueError:
         return None
-    if not parts or any(_problems(p) is None for p in parts):
-        return None
-    return parts
 
 
-def _parts_proof(parts: list, deadline: float) -> str | None:
+def _shapes_proof(shapes: list, deadline: float) -> str | None:
+    """The reason when every clause of every part has an exact SOS certificate, else None
+    (no answer: never a counterexample)."""
     reasons = []
-    for p in parts:
-        r = sos_proof(p, deadline)
-        if r is None:
-            return None
-        reasons.append(r)
-    return reasons[0] if len(reasons) == 1 else f"all {len(reasons)} parts: {reasons[0]}"
+    for problems in shapes:
+        for syms, ineqs, eqs in problems:
+            r = _clause_proof(syms, ineqs, eqs, deadline)
+            if r is None:
+                return None
+            reasons.append(r)
+    return reasons[0] if len(reasons) == 1 else f"{len(reasons)} cases: {reasons[0]}"
 
 
 def proved_by_sos(ob, timeout_s: float, simplifier=None, share: float = 1.0):
@@ -458,10 +449,10 @@ def proved_by_sos(ob, timeout_s: float, simplifier=None, share: float = 1.0):
     ``timeout_s`` once the solver's modules are loaded; else None."""
     from .base import Result, Verdict
     start = time.monotonic()
-    parts = _suited_parts(ob.closed_formula, simplifier) if timeout_s > 0.05 else None
-    if parts is None:
+    shapes = _suited_parts(ob.closed_formula, simplifier) if timeout_s > 0.05 else None
+    if shapes is None:
         return None
-    reason = _contained_proof(parts, start + timeout_s, share)
+    reason = _contained_proof(shapes, start + timeout_s, share)
     if reason is None:
         return None
     return Result(ob.id, "sos", Verdict.PROVED, None, reason, time.monotonic() - start)
@@ -470,13 +461,14 @@ def proved_by_sos(ob, timeout_s: float, simplifier=None, share: float = 1.0):
 def part_proved_by_sos(part, timeout_s: float, share: float = 1.0) -> str | None:
     """The reason when one simplified part (``decide``'s) has an exact SOS certificate, found
     as ``proved_by_sos`` finds one; else None."""
-    if timeout_s <= 0.05 or part is sympy.true or _problems(part) is None:
+    shapes = _shapes([part]) if timeout_s > 0.05 else None
+    if shapes is None:
         return None
-    return _contained_proof([part], time.monotonic() + timeout_s, share)
+    return _contained_proof(shapes, time.monotonic() + timeout_s, share)
 
 
-def _contained_proof(parts: list, deadline: float, share: float) -> str | None:
-    """``_parts_proof`` in a contained child killed after ``share`` of the time left before
+def _contained_proof(shapes: list, deadline: float, share: float) -> str | None:
+    """``_shapes_proof`` in a contained child killed after ``share`` of the time left before
     ``deadline``.  The solver's modules are imported here first, once per process and only
     for a formula of the shape (the children forked after it start with them); the time
     they take is the obligation's, not the share's."""
@@ -489,5 +481,5 @@ def _contained_proof(parts: list, deadline: float, share: float) -> str | None:
     left = share * (deadline - time.monotonic())
     if left <= 0.05:
         return None
-    answer = contained_call(_parts_proof, (parts, time.monotonic() + left), left)
+    answer = contained_call(_shapes_proof, (shapes, time.monotonic() + left), left)
     return answer[1] if answer[0] == "ok" else None
