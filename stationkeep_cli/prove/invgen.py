@@ -213,7 +213,8 @@ class _Generation:
             return equilibria_guesses(P, self.deadline)
         if stage == "sos":
             from .sos_barrier import contained_sos_guesses, sos_available, sos_target
-            if sos_target(P) is None:
+            target = sos_target(P)
+            if target is None:
                 return []
             if not sos_available():
                 self.out.notes.append("stage sos skipped: cvxpy is not installed "
@@ -221,7 +222,7 @@ class _Generation:
                 return []
             seconds = SOS_SECONDS if self.deadline is None else \
                 min(SOS_SECONDS, SOS_SHARE * max(0.0, self.deadline - time.monotonic()))
-            guesses, note = contained_sos_guesses(P, seconds)
+            guesses, note = contained_sos_guesses(P, seconds, target)
             if note:
                 self.out.notes.append(note)
             return guesses

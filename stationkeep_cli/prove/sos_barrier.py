@@ -216,8 +216,9 @@ class _Program:
         return z.value
 
 
-def _certificate(problem: Problem, xs: tuple, d: int, lam: int, sets: tuple):
-    """B's float coefficients (monomial -> float) or None when the program is infeasible."""
+def _certificate(problem: Problem, xs: tuple, d: int, dd: int, lam: int, sets: tuple):
+    """B's float coefficients (monomial -> float) or None when the program is infeasible
+    (``dd``: the degree of the flow condition, ``_flow_degree``)."""
     init, domains, unsafe = sets
     prog = _Program(xs)
     B = prog.free(d)
@@ -227,7 +228,6 @@ def _certificate(problem: Problem, xs: tuple, d: int, lam: int, sets: tuple):
         for dom in domains:
             rest = prog.multiplied((list(bad[0]) + list(dom[0]), list(bad[1]) + list(dom[1])), d)
             prog.is_sos(prog.add(B, prog.constant(zero, -1.0), rest, scales=(1, 1, -1)), d)
-    dd = _flow_degree(problem, xs, d)
     for o, dom in zip(problem.odes, domains):
         lie: dict = {}
         for m, form in B.items():
@@ -399,25 +399,28 @@ def sos_target(problem: Problem) -> tuple | None:
     return None if sets is None else (problem, sets)
 
 
-def sos_guesses(problem: Problem, degrees: tuple = (2, 4), deadline: float | None = None) -> list:
+def sos_guesses(problem: Problem, degrees: tuple = (2, 4), deadline: float | None = None,
+                target: tuple | None = None) -> list:
     """Stage sos: ``B <= 0`` for rounded SOS barrier certificates ([] when cvxpy is missing or
     the problem is outside the shape, ``sos_target``).  Parameters in a box that enter the
     fields affinely: the box's vertices (``vertex_problem``); other parameters are variables
     with zero derivative (a robust barrier B(x, p): Prajna and Jadbabaie 2004), their facts
     (the context) multipliers of every condition.  A degree whose largest Gram matrix has more
-    than MAX_GRAM rows is skipped; no new program after ``deadline`` (time.monotonic())."""
-    target = sos_target(problem)
+    than MAX_GRAM rows is skipped; no new program after ``deadline`` (time.monotonic()).
+    ``target``: ``sos_target(problem)`` when the caller has it."""
+    target = target or sos_target(problem)
     if target is None or not sos_available():
         return []
     problem, (xs, init, domains, unsafe) = target
     for d in degrees:
-        if _gram_size(len(xs), _flow_degree(problem, xs, d)) > MAX_GRAM:
+        dd = _flow_degree(problem, xs, d)
+        if _gram_size(len(xs), dd) > MAX_GRAM:
             return []
         for lam in (0, 1):
             if deadline is not None and time.monotonic() > deadline:
                 return []
             try:
-                coeffs = _certificate(problem, xs, d, lam, (init, domains, unsafe))
+                coeffs = _certificate(problem, xs, d, dd, lam, (init, domains, unsafe))
             except (sympy.PolynomialError, ImportError):
                 return []
             if coeffs:
@@ -438,12 +441,14 @@ def _rounded_guesses(coeffs: dict, xs: tuple, d: int, lam: int) -> list:
     return out
 
 
-def contained_sos_guesses(problem: Problem, seconds: float) -> tuple:
+def contained_sos_guesses(problem: Problem, seconds: float,
+                          target: tuple | None = None) -> tuple:
     """(guesses, note): :func:`sos_guesses` in a contained child killed after ``seconds``
-    (a conic solve cannot be stopped from inside; the note says when it was cut off)."""
+    (a conic solve cannot be stopped from inside; the note says when it was cut off);
+    ``target``: ``sos_target(problem)`` when the caller has it."""
     from ..backends import procs
-    out = procs.contained_call(sos_guesses, (problem, (2, 4), time.monotonic() + seconds),
-                               seconds)
+    out = procs.contained_call(sos_guesses, (problem, (2, 4), time.monotonic() + seconds,
+                                             target), seconds)
     if out[0] == "ok":
         return out[1], ""
     if out[0] == "timeout":
